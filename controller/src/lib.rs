@@ -1,0 +1,1 @@
+//! Neuromuscular elbow controller (SPEC §4).

@@ -1,0 +1,1 @@
+//! Explicit FE engine for the arm (SPEC §6).
