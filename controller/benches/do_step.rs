@@ -1,0 +1,54 @@
+//! Cost of one `Controller::do_step` with a 1 ms communication step (10 internal
+//! sub-steps at the default 0.1 ms bound), default parameters, and a slowly
+//! varying elbow angle (0.05 rad at 1 Hz around 88°), as in a co-simulation.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use controller::{Controller, Inputs, Params};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn do_step_1ms(c: &mut Criterion) {
+    let theta0 = 88f64.to_radians();
+    let h = 1e-3;
+    let start = Inputs {
+        elbow_angle: theta0,
+        elbow_angle_reference: theta0,
+    };
+    let mut ctl = match Controller::new(Params::default(), 0.0, start) {
+        Ok(ctl) => ctl,
+        Err(e) => panic!("default controller: {e}"),
+    };
+    // Warm the delay history to its steady size before measuring.
+    let mut k: u64 = 0;
+    let step = |ctl: &mut Controller, k: &mut u64| {
+        let t = *k as f64 * h;
+        let inputs = Inputs {
+            elbow_angle: theta0 + 0.05 * (std::f64::consts::TAU * t).sin(),
+            elbow_angle_reference: theta0,
+        };
+        *k += 1;
+        if let Err(e) = ctl.do_step(black_box(inputs), black_box(h)) {
+            panic!("do_step: {e}");
+        }
+    };
+    for _ in 0..100 {
+        step(&mut ctl, &mut k);
+    }
+    c.bench_function("do_step h=1ms default params", |b| {
+        b.iter(|| {
+            step(&mut ctl, &mut k);
+            black_box(ctl.outputs())
+        })
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(50);
+    targets = do_step_1ms
+}
+criterion_main!(benches);
