@@ -1,0 +1,1141 @@
+//! The exported FMI 2.0 C API (common and co-simulation functions).
+//!
+//! Every instance-bound function goes through [`call`]: it rejects a NULL or foreign
+//! component pointer, traces the call under logCalls, checks the state machine table of
+//! `states.rs` (one line per function), runs the body inside `catch_unwind`, and turns a
+//! failure into one log line plus fmi2Error (the instance enters the error state, as FMI
+//! 2.0 prescribes after fmi2Error) or a panic into fmi2Fatal. Pointers from the master
+//! are checked for NULL before any read or write; arrays are read through slices of the
+//! length the master gives.
+
+// The safety contract of every `unsafe extern "C"` function here is the FMI 2.0
+// standard itself (valid pointers of the documented lengths); misuse that can be
+// detected (NULL, foreign or freed objects, wrong state) is rejected at run time.
+#![allow(clippy::missing_safety_doc)]
+// Argument names are those of fmi2Functions.h, so the code reads against the standard.
+#![allow(non_snake_case)]
+
+use std::any::Any;
+use std::ffi::{c_char, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use fmi_sys::fmi2::*;
+
+use crate::instance::{Core, Instance, INSTANCE_TAG};
+use crate::logger::{Category, Logger};
+use crate::model_description::GUID;
+use crate::snapshot::{self, Snapshot, SNAPSHOT_TAG};
+use crate::states::{is_allowed, Func, State};
+
+const OK: fmi2Status = fmi2Status_fmi2OK;
+const ERROR: fmi2Status = fmi2Status_fmi2Error;
+const FATAL: fmi2Status = fmi2Status_fmi2Fatal;
+
+type Outcome = Result<fmi2Status, String>;
+
+fn panic_text(payload: &(dyn Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_owned()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic payload".to_owned()
+    }
+}
+
+/// The instance behind `c`, if `c` is a live instance of this library.
+unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
+    let p = c as *mut Instance;
+    if p.is_null() || (p as usize) % std::mem::align_of::<Instance>() != 0 {
+        return None;
+    }
+    // SAFETY: non-NULL and aligned; the master promises a pointer from fmi2Instantiate.
+    // The tag catches freed instances and other objects (e.g. an fmi2FMUstate).
+    let inst = unsafe { &mut *p };
+    (inst.tag == INSTANCE_TAG).then_some(inst)
+}
+
+/// The snapshot behind `s`, if `s` is a live FMU state of this library.
+unsafe fn snapshot_ref<'a>(s: fmi2FMUstate) -> Option<&'a mut Snapshot> {
+    let p = s as *mut Snapshot;
+    if p.is_null() || (p as usize) % std::mem::align_of::<Snapshot>() != 0 {
+        return None;
+    }
+    // SAFETY: as in `instance`.
+    let snap = unsafe { &mut *p };
+    (snap.tag == SNAPSHOT_TAG).then_some(snap)
+}
+
+/// Records an error on the instance: one log line, and the error state (fatal stays).
+fn fail(inst: &mut Instance, message: &str) {
+    inst.logger.log(ERROR, Category::StatusError, message);
+    if inst.core.state != State::Fatal {
+        inst.core.state = State::Error;
+    }
+}
+
+/// The frame of every instance-bound entry point (see the module doc).
+unsafe fn call(
+    c: fmi2Component,
+    func: Func,
+    name: &str,
+    trace: impl FnOnce() -> String,
+    body: impl FnOnce(&mut Instance) -> Outcome,
+) -> fmi2Status {
+    let Some(inst) = (unsafe { instance(c) }) else {
+        // No instance, so no logger to report through.
+        return ERROR;
+    };
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        if inst.logger.enabled(Category::Calls) {
+            inst.logger
+                .log(OK, Category::Calls, &format!("{name}({})", trace()));
+        }
+        let state = inst.core.state;
+        if !is_allowed(func, state) {
+            return Err(format!("not allowed in state {state}"));
+        }
+        body(inst)
+    }));
+    match result {
+        Ok(Ok(status)) => status,
+        Ok(Err(message)) => {
+            // Nothing may unwind into the master, not even from formatting or logging.
+            if catch_unwind(AssertUnwindSafe(|| {
+                fail(inst, &format!("{name}: {message}"))
+            }))
+            .is_err()
+            {
+                inst.core.state = State::Fatal;
+                return FATAL;
+            }
+            ERROR
+        }
+        Err(payload) => {
+            inst.core.state = State::Fatal;
+            let text = format!(
+                "{name}: internal error (panic): {}",
+                panic_text(payload.as_ref())
+            );
+            // Logging itself must not unwind into the master.
+            let _ = catch_unwind(AssertUnwindSafe(|| {
+                inst.logger.log(FATAL, Category::StatusError, &text)
+            }));
+            FATAL
+        }
+    }
+}
+
+/// A master string, or an error naming the argument.
+unsafe fn string_arg<'a>(p: fmi2String, what: &str) -> Result<std::borrow::Cow<'a, str>, String> {
+    if p.is_null() {
+        return Err(format!("{what} is NULL"));
+    }
+    // SAFETY: non-NULL, and FMI strings are NUL-terminated.
+    Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy())
+}
+
+/// A master array of `n` elements as a slice (empty for n = 0 whatever the pointer).
+unsafe fn slice_arg<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(format!("{what} is NULL but n = {n}"));
+    }
+    // SAFETY: non-NULL; the master guarantees n valid elements.
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+unsafe fn slice_arg_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(format!("{what} is NULL but n = {n}"));
+    }
+    // SAFETY: as in `slice_arg`, and the master gives us the array to write.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+fn event(inst: &Instance, message: &str) {
+    if inst.logger.enabled(Category::Events) {
+        inst.logger.log(OK, Category::Events, message);
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// Common functions
+// ---------------------------------------------------------------------------------
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetVersion() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetDebugLogging(
+    c: fmi2Component,
+    loggingOn: fmi2Boolean,
+    nCategories: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::SetDebugLogging,
+            "fmi2SetDebugLogging",
+            || format!("loggingOn={loggingOn}, nCategories={nCategories}"),
+            |inst| {
+                let pointers = slice_arg(categories, nCategories, "categories")?;
+                let mut names = Vec::with_capacity(pointers.len());
+                for (i, &p) in pointers.iter().enumerate() {
+                    names.push(string_arg(p, &format!("categories[{i}]"))?);
+                }
+                let names: Vec<&str> = names.iter().map(|n| n.as_ref()).collect();
+                inst.logger.set_debug_logging(loggingOn != 0, &names)?;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Instantiate(
+    instanceName: fmi2String,
+    fmuType: fmi2Type,
+    fmuGUID: fmi2String,
+    _fmuResourceLocation: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    loggingOn: fmi2Boolean,
+) -> fmi2Component {
+    let result = catch_unwind(|| {
+        if functions.is_null() {
+            return std::ptr::null_mut();
+        }
+        // SAFETY: non-NULL; the master's callback struct outlives the instance (FMI 2.0).
+        let functions = unsafe { &*functions };
+        let name = if instanceName.is_null() {
+            String::new()
+        } else {
+            // SAFETY: non-NULL, NUL-terminated.
+            unsafe { CStr::from_ptr(instanceName) }
+                .to_string_lossy()
+                .into_owned()
+        };
+        let logger = Logger::new(
+            functions.logger,
+            functions.componentEnvironment,
+            &name,
+            loggingOn != 0,
+        );
+        let refuse = |message: String| {
+            logger.log(
+                ERROR,
+                Category::StatusError,
+                &format!("fmi2Instantiate: {message}"),
+            );
+            std::ptr::null_mut()
+        };
+        if name.is_empty() {
+            return refuse("instanceName is NULL or empty".into());
+        }
+        if fmuType != fmi2Type_fmi2CoSimulation {
+            return refuse(format!(
+                "fmuType = {fmuType}: this FMU supports co-simulation only"
+            ));
+        }
+        // SAFETY: string_arg checks NULL.
+        match unsafe { string_arg(fmuGUID, "fmuGUID") } {
+            Err(e) => return refuse(e),
+            Ok(guid) if guid != GUID => {
+                return refuse(format!("fmuGUID = {guid} does not match this FMU's {GUID}"));
+            }
+            Ok(_) => {}
+        }
+        if logger.enabled(Category::Calls) {
+            logger.log(
+                OK,
+                Category::Calls,
+                &format!("fmi2Instantiate(instanceName={name}, loggingOn={loggingOn})"),
+            );
+        }
+        Box::into_raw(Box::new(Instance::new(logger))) as fmi2Component
+    });
+    result.unwrap_or(std::ptr::null_mut())
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    let _ = catch_unwind(|| {
+        // SAFETY: see `instance`.
+        if let Some(inst) = unsafe { instance(c) } {
+            if inst.logger.enabled(Category::Calls) {
+                inst.logger.log(OK, Category::Calls, "fmi2FreeInstance()");
+            }
+            inst.tag = 0;
+            // SAFETY: `c` came from Box::into_raw in fmi2Instantiate and is live (tag).
+            drop(unsafe { Box::from_raw(c as *mut Instance) });
+        }
+    });
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetupExperiment(
+    c: fmi2Component,
+    toleranceDefined: fmi2Boolean,
+    tolerance: fmi2Real,
+    startTime: fmi2Real,
+    stopTimeDefined: fmi2Boolean,
+    stopTime: fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::SetupExperiment,
+            "fmi2SetupExperiment",
+            || {
+                format!(
+                    "toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, \
+                     stopTimeDefined={stopTimeDefined}, stopTime={stopTime}"
+                )
+            },
+            |inst| {
+                // The tolerance is not used: the controller's accuracy is set by
+                // max_internal_step and its filters are discretized exactly.
+                inst.core
+                    .setup_experiment(startTime, (stopTimeDefined != 0).then_some(stopTime))?;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::EnterInitializationMode,
+            "fmi2EnterInitializationMode",
+            String::new,
+            |inst| {
+                inst.core.enter_initialization_mode();
+                event(inst, "entered initialization mode");
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::ExitInitializationMode,
+            "fmi2ExitInitializationMode",
+            String::new,
+            |inst| {
+                inst.core.exit_initialization_mode()?;
+                event(
+                    inst,
+                    &format!("initialized at t = {}; stepComplete", inst.core.time),
+                );
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(c, Func::Terminate, "fmi2Terminate", String::new, |inst| {
+            inst.core.state = State::Terminated;
+            event(inst, &format!("terminated at t = {}", inst.core.time));
+            Ok(OK)
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(c, Func::Reset, "fmi2Reset", String::new, |inst| {
+            inst.core = Core::new();
+            event(inst, "reset to the start values; instantiated");
+            Ok(OK)
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// Getting and setting variable values
+// ---------------------------------------------------------------------------------
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::GetValues,
+            "fmi2GetReal",
+            || format!("nvr={nvr}"),
+            |inst| {
+                let vrs = slice_arg(vr, nvr, "vr")?;
+                let values = slice_arg_mut(value, nvr, "value")?;
+                inst.core.get_reals(vrs, values)?;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::SetValues,
+            "fmi2SetReal",
+            || {
+                // Only formatted under logCalls; bad pointers are reported by the body.
+                match (slice_arg(vr, nvr, "vr"), slice_arg(value, nvr, "value")) {
+                    (Ok(v), Ok(x)) => format!("vr={v:?}, value={x:?}"),
+                    _ => format!("nvr={nvr}"),
+                }
+            },
+            |inst| {
+                let vrs = slice_arg(vr, nvr, "vr")?;
+                let values = slice_arg(value, nvr, "value")?;
+                inst.core.set_reals(vrs, values)?;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+/// Integer, Boolean and String access: this FMU has no such variables, so any value
+/// reference is unknown; an empty request succeeds.
+unsafe fn no_variables_of_type(
+    c: fmi2Component,
+    func: Func,
+    name: &str,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            func,
+            name,
+            || format!("nvr={nvr}"),
+            |_| {
+                let vrs = slice_arg(vr, nvr, "vr")?;
+                match vrs.first() {
+                    None => Ok(OK),
+                    Some(v) => Err(format!(
+                        "unknown value reference {v} (this FMU has Real variables only)"
+                    )),
+                }
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *mut fmi2Integer,
+) -> fmi2Status {
+    unsafe { no_variables_of_type(c, Func::GetValues, "fmi2GetInteger", vr, nvr) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe { no_variables_of_type(c, Func::GetValues, "fmi2GetBoolean", vr, nvr) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *mut fmi2String,
+) -> fmi2Status {
+    unsafe { no_variables_of_type(c, Func::GetValues, "fmi2GetString", vr, nvr) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *const fmi2Integer,
+) -> fmi2Status {
+    unsafe { no_variables_of_type(c, Func::SetValues, "fmi2SetInteger", vr, nvr) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *const fmi2Boolean,
+) -> fmi2Status {
+    unsafe { no_variables_of_type(c, Func::SetValues, "fmi2SetBoolean", vr, nvr) }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *const fmi2String,
+) -> fmi2Status {
+    unsafe { no_variables_of_type(c, Func::SetValues, "fmi2SetString", vr, nvr) }
+}
+
+// ---------------------------------------------------------------------------------
+// FMU state: get, set, free, serialize
+// ---------------------------------------------------------------------------------
+
+/// Stores `core` in `*slot`: in the snapshot already there (FMI 2.0 allows the master
+/// to pass a previous state back for reuse), or in a new one.
+unsafe fn store_snapshot(slot: *mut fmi2FMUstate, core: Core) -> Result<(), String> {
+    if slot.is_null() {
+        return Err("FMUstate is NULL".into());
+    }
+    // SAFETY: non-NULL pointer to the master's fmi2FMUstate variable.
+    let current = unsafe { *slot };
+    if current.is_null() {
+        let boxed = Box::new(Snapshot::new(core));
+        // SAFETY: as above.
+        unsafe { *slot = Box::into_raw(boxed) as fmi2FMUstate };
+        return Ok(());
+    }
+    // SAFETY: see `snapshot_ref`.
+    match unsafe { snapshot_ref(current) } {
+        Some(snap) => {
+            snap.core = core;
+            Ok(())
+        }
+        None => Err("*FMUstate is neither NULL nor an FMU state of this FMU".into()),
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetFMUstate(
+    c: fmi2Component,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::GetFmuState,
+            "fmi2GetFMUstate",
+            String::new,
+            |inst| {
+                store_snapshot(FMUstate, inst.core.clone())?;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::SetFmuState,
+            "fmi2SetFMUstate",
+            String::new,
+            |inst| {
+                let snap = snapshot_ref(FMUstate)
+                    .ok_or("FMUstate is NULL or not an FMU state of this FMU")?;
+                inst.core = snap.core.clone();
+                event(
+                    inst,
+                    &format!(
+                        "FMU state restored: t = {}, state {}",
+                        inst.core.time, inst.core.state
+                    ),
+                );
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: fmi2Component,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::FreeFmuState,
+            "fmi2FreeFMUstate",
+            String::new,
+            |_| {
+                if FMUstate.is_null() {
+                    return Err("FMUstate is NULL".into());
+                }
+                let current = *FMUstate;
+                if current.is_null() {
+                    return Ok(OK); // nothing to free
+                }
+                let snap =
+                    snapshot_ref(current).ok_or("*FMUstate is not an FMU state of this FMU")?;
+                snap.tag = 0;
+                // SAFETY: live snapshot (tag) allocated by Box::into_raw in store_snapshot.
+                drop(Box::from_raw(current as *mut Snapshot));
+                *FMUstate = std::ptr::null_mut();
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::SerializedFmuStateSize,
+            "fmi2SerializedFMUstateSize",
+            String::new,
+            |_| {
+                let snap = snapshot_ref(FMUstate)
+                    .ok_or("FMUstate is NULL or not an FMU state of this FMU")?;
+                if size.is_null() {
+                    return Err("size is NULL".into());
+                }
+                *size = snapshot::encoded_len(&snap.core);
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    serializedState: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::SerializeFmuState,
+            "fmi2SerializeFMUstate",
+            || format!("size={size}"),
+            |_| {
+                let snap = snapshot_ref(FMUstate)
+                    .ok_or("FMUstate is NULL or not an FMU state of this FMU")?;
+                let bytes = snapshot::encode(&snap.core);
+                if size < bytes.len() {
+                    return Err(format!(
+                        "buffer of {size} bytes is too small: the state needs {}",
+                        bytes.len()
+                    ));
+                }
+                let out =
+                    slice_arg_mut(serializedState as *mut u8, bytes.len(), "serializedState")?;
+                out.copy_from_slice(&bytes);
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    serializedState: *const fmi2Byte,
+    size: usize,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::DeSerializeFmuState,
+            "fmi2DeSerializeFMUstate",
+            || format!("size={size}"),
+            |inst| {
+                let bytes = slice_arg(serializedState as *const u8, size, "serializedState")?;
+                let core = snapshot::decode(bytes)
+                    .map_err(|e| format!("serialized state rejected: {e}"))?;
+                store_snapshot(FMUstate, core)?;
+                event(inst, &format!("FMU state deserialized ({size} bytes)"));
+                Ok(OK)
+            },
+        )
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// Capabilities not offered (not declared in modelDescription.xml)
+// ---------------------------------------------------------------------------------
+
+unsafe fn unsupported(c: fmi2Component, func: Func, name: &str, why: &'static str) -> fmi2Status {
+    unsafe {
+        call(c, func, name, String::new, |_| {
+            Err(format!("not supported: {why}"))
+        })
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+    c: fmi2Component,
+    _vUnknown_ref: *const fmi2ValueReference,
+    _nUnknown: usize,
+    _vKnown_ref: *const fmi2ValueReference,
+    _nKnown: usize,
+    _dvKnown: *const fmi2Real,
+    _dvUnknown: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        unsupported(
+            c,
+            Func::GetDirectionalDerivative,
+            "fmi2GetDirectionalDerivative",
+            "providesDirectionalDerivative is false",
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *const fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        unsupported(
+            c,
+            Func::SetRealInputDerivatives,
+            "fmi2SetRealInputDerivatives",
+            "canInterpolateInputs is false (inputs are held over a step)",
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        unsupported(
+            c,
+            Func::GetRealOutputDerivatives,
+            "fmi2GetRealOutputDerivatives",
+            "maxOutputDerivativeOrder is 0",
+        )
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// Co-simulation
+// ---------------------------------------------------------------------------------
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DoStep(
+    c: fmi2Component,
+    currentCommunicationPoint: fmi2Real,
+    communicationStepSize: fmi2Real,
+    noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::DoStep,
+            "fmi2DoStep",
+            || {
+                format!(
+                    "currentCommunicationPoint={currentCommunicationPoint}, communicationStepSize={communicationStepSize}, \
+                     noSetFMUStatePriorToCurrentPoint={noSetFMUStatePriorToCurrentPoint}"
+                )
+            },
+            |inst| {
+                inst.core
+                    .do_step(currentCommunicationPoint, communicationStepSize)?;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        unsupported(
+            c,
+            Func::CancelStep,
+            "fmi2CancelStep",
+            "fmi2DoStep is synchronous, there is no step to cancel",
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    _value: *mut fmi2Status,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::GetStatus,
+            "fmi2GetStatus",
+            || format!("s={s}"),
+            |_| {
+                Err(format!(
+                    "status kind {s} not supported: fmi2DoStep never returns fmi2Pending"
+                ))
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::GetStatus,
+            "fmi2GetRealStatus",
+            || format!("s={s}"),
+            |inst| {
+                if s != fmi2StatusKind_fmi2LastSuccessfulTime {
+                    return Err(format!(
+                        "status kind {s} not supported (only fmi2LastSuccessfulTime)"
+                    ));
+                }
+                if value.is_null() {
+                    return Err("value is NULL".into());
+                }
+                *value = inst.core.time;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    _value: *mut fmi2Integer,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::GetStatus,
+            "fmi2GetIntegerStatus",
+            || format!("s={s}"),
+            |_| {
+                Err(format!(
+                    "status kind {s} not supported: FMI 2.0 defines no integer status"
+                ))
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::GetStatus,
+            "fmi2GetBooleanStatus",
+            || format!("s={s}"),
+            |_| {
+                if s != fmi2StatusKind_fmi2Terminated {
+                    return Err(format!(
+                        "status kind {s} not supported (only fmi2Terminated)"
+                    ));
+                }
+                if value.is_null() {
+                    return Err("value is NULL".into());
+                }
+                // The FMU never asks the master to end the simulation.
+                *value = fmi2False as fmi2Boolean;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStringStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    _value: *mut fmi2String,
+) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            Func::GetStatus,
+            "fmi2GetStringStatus",
+            || format!("s={s}"),
+            |_| {
+                Err(format!(
+                    "status kind {s} not supported: fmi2DoStep never returns fmi2Pending"
+                ))
+            },
+        )
+    }
+}
+
+// Compile-time proof that every export has the type of the official header (via
+// fmi-sys/bindgen): a signature drift is a build error, not a crash in a master.
+const _: fmi2GetTypesPlatformTYPE = Some(fmi2GetTypesPlatform);
+const _: fmi2GetVersionTYPE = Some(fmi2GetVersion);
+const _: fmi2SetDebugLoggingTYPE = Some(fmi2SetDebugLogging);
+const _: fmi2InstantiateTYPE = Some(fmi2Instantiate);
+const _: fmi2FreeInstanceTYPE = Some(fmi2FreeInstance);
+const _: fmi2SetupExperimentTYPE = Some(fmi2SetupExperiment);
+const _: fmi2EnterInitializationModeTYPE = Some(fmi2EnterInitializationMode);
+const _: fmi2ExitInitializationModeTYPE = Some(fmi2ExitInitializationMode);
+const _: fmi2TerminateTYPE = Some(fmi2Terminate);
+const _: fmi2ResetTYPE = Some(fmi2Reset);
+const _: fmi2GetRealTYPE = Some(fmi2GetReal);
+const _: fmi2GetIntegerTYPE = Some(fmi2GetInteger);
+const _: fmi2GetBooleanTYPE = Some(fmi2GetBoolean);
+const _: fmi2GetStringTYPE = Some(fmi2GetString);
+const _: fmi2SetRealTYPE = Some(fmi2SetReal);
+const _: fmi2SetIntegerTYPE = Some(fmi2SetInteger);
+const _: fmi2SetBooleanTYPE = Some(fmi2SetBoolean);
+const _: fmi2SetStringTYPE = Some(fmi2SetString);
+const _: fmi2GetFMUstateTYPE = Some(fmi2GetFMUstate);
+const _: fmi2SetFMUstateTYPE = Some(fmi2SetFMUstate);
+const _: fmi2FreeFMUstateTYPE = Some(fmi2FreeFMUstate);
+const _: fmi2SerializedFMUstateSizeTYPE = Some(fmi2SerializedFMUstateSize);
+const _: fmi2SerializeFMUstateTYPE = Some(fmi2SerializeFMUstate);
+const _: fmi2DeSerializeFMUstateTYPE = Some(fmi2DeSerializeFMUstate);
+const _: fmi2GetDirectionalDerivativeTYPE = Some(fmi2GetDirectionalDerivative);
+const _: fmi2SetRealInputDerivativesTYPE = Some(fmi2SetRealInputDerivatives);
+const _: fmi2GetRealOutputDerivativesTYPE = Some(fmi2GetRealOutputDerivatives);
+const _: fmi2DoStepTYPE = Some(fmi2DoStep);
+const _: fmi2CancelStepTYPE = Some(fmi2CancelStep);
+const _: fmi2GetStatusTYPE = Some(fmi2GetStatus);
+const _: fmi2GetRealStatusTYPE = Some(fmi2GetRealStatus);
+const _: fmi2GetIntegerStatusTYPE = Some(fmi2GetIntegerStatus);
+const _: fmi2GetBooleanStatusTYPE = Some(fmi2GetBooleanStatus);
+const _: fmi2GetStringStatusTYPE = Some(fmi2GetStringStatus);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model_description::Var;
+
+    fn callbacks() -> fmi2CallbackFunctions {
+        // No logger: a Rust test cannot define the variadic C logger (c_variadic is
+        // unstable); logging is covered by tests/python/test_misuse.py.
+        fmi2CallbackFunctions {
+            logger: None,
+            allocateMemory: None,
+            freeMemory: None,
+            stepFinished: None,
+            componentEnvironment: std::ptr::null_mut(),
+        }
+    }
+
+    fn instantiate(guid: &CStr, functions: &fmi2CallbackFunctions) -> fmi2Component {
+        unsafe {
+            fmi2Instantiate(
+                c"test".as_ptr(),
+                fmi2Type_fmi2CoSimulation,
+                guid.as_ptr(),
+                std::ptr::null(),
+                functions,
+                0,
+                0,
+            )
+        }
+    }
+
+    fn state_of(c: fmi2Component) -> State {
+        unsafe { instance(c) }
+            .map(|i| i.core.state)
+            .expect("live instance")
+    }
+
+    #[test]
+    fn instantiate_checks_guid_type_and_arguments() {
+        let f = callbacks();
+        let guid = std::ffi::CString::new(GUID).expect("no NUL");
+        assert!(instantiate(c"{wrong}", &f).is_null());
+        unsafe {
+            assert!(fmi2Instantiate(
+                c"x".as_ptr(),
+                fmi2Type_fmi2ModelExchange,
+                guid.as_ptr(),
+                std::ptr::null(),
+                &f,
+                0,
+                0
+            )
+            .is_null());
+            assert!(fmi2Instantiate(
+                std::ptr::null(),
+                fmi2Type_fmi2CoSimulation,
+                guid.as_ptr(),
+                std::ptr::null(),
+                &f,
+                0,
+                0
+            )
+            .is_null());
+            assert!(fmi2Instantiate(
+                c"x".as_ptr(),
+                fmi2Type_fmi2CoSimulation,
+                guid.as_ptr(),
+                std::ptr::null(),
+                std::ptr::null(),
+                0,
+                0
+            )
+            .is_null());
+        }
+        let c = instantiate(&guid, &f);
+        assert!(!c.is_null());
+        assert_eq!(state_of(c), State::Instantiated);
+        unsafe { fmi2FreeInstance(c) };
+    }
+
+    /// The whole life cycle through the C ABI, values read back as set.
+    #[test]
+    fn life_cycle_through_the_c_abi() {
+        let f = callbacks();
+        let guid = std::ffi::CString::new(GUID).expect("no NUL");
+        let c = instantiate(&guid, &f);
+        let vr_angle = Var::ElbowAngle.info().value_reference;
+        let vr_flex = Var::FlexorActivation.info().value_reference;
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), OK);
+            assert_eq!(fmi2EnterInitializationMode(c), OK);
+            assert_eq!(fmi2SetReal(c, &vr_angle, 1, &1.4), OK);
+            assert_eq!(fmi2ExitInitializationMode(c), OK);
+            assert_eq!(state_of(c), State::StepComplete);
+            for k in 0..100 {
+                assert_eq!(fmi2DoStep(c, k as f64 * 1e-3, 1e-3, 1), OK);
+            }
+            let mut a = f64::NAN;
+            assert_eq!(fmi2GetReal(c, &vr_flex, 1, &mut a), OK);
+            // The angle (1.4 rad) is below the reference (88 deg): the flexors work.
+            assert!(a > Params::default().c_f, "{a}");
+            let mut t = f64::NAN;
+            assert_eq!(
+                fmi2GetRealStatus(c, fmi2StatusKind_fmi2LastSuccessfulTime, &mut t),
+                OK
+            );
+            assert!((t - 0.1).abs() < 1e-12);
+            assert_eq!(fmi2Terminate(c), OK);
+            assert_eq!(fmi2Reset(c), OK);
+            assert_eq!(state_of(c), State::Instantiated);
+            fmi2FreeInstance(c);
+        }
+    }
+
+    use controller::Params;
+
+    /// A panic inside an entry point is caught: fmi2Fatal, the instance is fatal, only
+    /// fmi2FreeInstance is still accepted, the test process lives on.
+    #[test]
+    fn panic_becomes_fatal() {
+        let f = callbacks();
+        let guid = std::ffi::CString::new(GUID).expect("no NUL");
+        let c = instantiate(&guid, &f);
+        let status = unsafe {
+            call(c, Func::Reset, "fmi2Test", String::new, |_| {
+                panic!("deliberate test panic")
+            })
+        };
+        assert_eq!(status, FATAL);
+        assert_eq!(state_of(c), State::Fatal);
+        unsafe {
+            assert_eq!(fmi2Reset(c), ERROR);
+            assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), ERROR);
+            assert_eq!(state_of(c), State::Fatal, "an error does not lift fatal");
+            fmi2FreeInstance(c);
+        }
+    }
+
+    /// A pointer that is not a live instance is refused without being used as one.
+    #[test]
+    fn foreign_and_freed_pointers_are_refused() {
+        let f = callbacks();
+        let guid = std::ffi::CString::new(GUID).expect("no NUL");
+        let c = instantiate(&guid, &f);
+        let mut snap: fmi2FMUstate = std::ptr::null_mut();
+        unsafe {
+            assert_eq!(fmi2GetFMUstate(c, &mut snap), OK);
+            // The FMU state passed as a component, and the component as an FMU state.
+            assert_eq!(fmi2Reset(snap as fmi2Component), ERROR);
+            assert_eq!(fmi2SetFMUstate(c, c as fmi2FMUstate), ERROR);
+            assert_eq!(state_of(c), State::Error);
+            assert_eq!(fmi2Reset(c), OK);
+            assert_eq!(fmi2FreeFMUstate(c, &mut snap), OK);
+            assert!(snap.is_null(), "freed state pointer is cleared");
+            assert_eq!(
+                fmi2FreeFMUstate(c, &mut snap),
+                OK,
+                "freeing NULL is a no-op"
+            );
+            let mut odd = [0u64; 3];
+            let misaligned = (odd.as_mut_ptr() as *mut u8).add(1) as fmi2Component;
+            assert_eq!(fmi2Reset(misaligned), ERROR);
+            fmi2FreeInstance(c);
+        }
+    }
+}

@@ -1,0 +1,429 @@
+//! One FMU instance: the variables of the model description mapped onto the
+//! `controller` crate, and the FMI 2.0 co-simulation state machine driven by the entry
+//! points in `ffi.rs`. Everything here is safe Rust; errors are messages that the
+//! FFI layer logs and turns into fmi2Error.
+
+use controller::{Controller, Inputs, Outputs, Params};
+
+use crate::logger::Logger;
+use crate::model_description::{Causality, Var, Variability, VARIABLES};
+use crate::states::State;
+
+/// Everything that defines where a simulation stands: what an FMU state snapshot
+/// holds (the logger, instance name and master's environment are deliberately not part
+/// of it, as in the Reference-FMUs).
+#[derive(Clone, Debug)]
+pub struct Core {
+    /// Position in the FMI state machine.
+    pub state: State,
+    /// Parameter values (set, or start values); validated at exitInitializationMode.
+    pub params: Params,
+    /// Last values set for the two inputs (start values until the master sets them).
+    pub elbow_angle: f64,
+    pub elbow_angle_reference: f64,
+    /// From fmi2SetupExperiment (default 0 / none).
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+    /// The FMU's communication time: start time, then currentCommunicationPoint + h of
+    /// the last step. Kept apart from the controller's own clock so that the master's
+    /// arithmetic of communication points, not a sum of steps, defines it.
+    pub time: f64,
+    /// Exists from exitInitializationMode on.
+    pub controller: Option<Controller>,
+}
+
+/// Relative tolerance on the communication point (times max(1, |t|)): loose enough for
+/// masters that accumulate t += h, tight enough to catch a skipped or repeated step.
+pub const TIME_TOLERANCE: f64 = 1e-9;
+
+fn start_value(var: Var) -> f64 {
+    // build.rs guarantees inputs and parameters have a start (the XML requires it for
+    // them); 0.0 only for calculated outputs, which never read it.
+    var.info().start.unwrap_or(0.0)
+}
+
+/// Parameters with the start values of the model description.
+pub fn start_params() -> Params {
+    let mut p = Params::default();
+    for info in VARIABLES.iter() {
+        if info.causality == Causality::Parameter {
+            // Cannot fail: every parameter Var has a field (exhaustive match).
+            let _ = set_param_field(&mut p, info.var, start_value(info.var));
+        }
+    }
+    p
+}
+
+/// The parameter field behind `var`, or `None` for inputs and outputs.
+fn param_field(p: &mut Params, var: Var) -> Option<&mut f64> {
+    Some(match var {
+        Var::Kp => &mut p.kp,
+        Var::Ki => &mut p.ki,
+        Var::Kd => &mut p.kd,
+        Var::TF => &mut p.t_f,
+        Var::TDe => &mut p.t_de,
+        Var::TNe => &mut p.t_ne,
+        Var::TNaa => &mut p.t_naa,
+        Var::TNad => &mut p.t_nad,
+        Var::MF => &mut p.m_f,
+        Var::ME => &mut p.m_e,
+        Var::CF => &mut p.c_f,
+        Var::CE => &mut p.c_e,
+        Var::AMin => &mut p.a_min,
+        Var::MaxInternalStep => &mut p.max_internal_step,
+        Var::ElbowAngle
+        | Var::ElbowAngleReference
+        | Var::FlexorActivation
+        | Var::ExtensorActivation
+        | Var::MomentDemand
+        | Var::FlexorExcitation
+        | Var::ExtensorExcitation
+        | Var::DelayedElbowAngle => return None,
+    })
+}
+
+fn set_param_field(p: &mut Params, var: Var, value: f64) -> Result<(), String> {
+    match param_field(p, var) {
+        Some(field) => {
+            *field = value;
+            Ok(())
+        }
+        None => Err(format!("{} is not a parameter", var.info().name)),
+    }
+}
+
+fn output_value(o: &Outputs, var: Var) -> Option<f64> {
+    Some(match var {
+        Var::FlexorActivation => o.flexor_activation,
+        Var::ExtensorActivation => o.extensor_activation,
+        Var::MomentDemand => o.moment_demand,
+        Var::FlexorExcitation => o.flexor_excitation,
+        Var::ExtensorExcitation => o.extensor_excitation,
+        Var::DelayedElbowAngle => o.delayed_elbow_angle,
+        _ => return None,
+    })
+}
+
+impl Default for Core {
+    fn default() -> Self {
+        Core::new()
+    }
+}
+
+impl Core {
+    /// The state right after fmi2Instantiate (and fmi2Reset): start values everywhere.
+    pub fn new() -> Core {
+        Core {
+            state: State::Instantiated,
+            params: start_params(),
+            elbow_angle: start_value(Var::ElbowAngle),
+            elbow_angle_reference: start_value(Var::ElbowAngleReference),
+            start_time: 0.0,
+            stop_time: None,
+            time: 0.0,
+            controller: None,
+        }
+    }
+
+    fn inputs(&self) -> Inputs {
+        Inputs {
+            elbow_angle: self.elbow_angle,
+            elbow_angle_reference: self.elbow_angle_reference,
+        }
+    }
+
+    /// Outputs: those of the running controller, or, during initialization (before the
+    /// controller exists), those a controller started now from the current values has.
+    fn outputs(&self) -> Result<Outputs, String> {
+        match &self.controller {
+            Some(c) => Ok(c.outputs()),
+            None => {
+                self.params
+                    .validate()
+                    .map_err(|e| format!("invalid parameter: {e}"))?;
+                Controller::new(self.params.clone(), self.start_time, self.inputs())
+                    .map(|c| c.outputs())
+                    .map_err(|e| format!("cannot compute the initial outputs: {e}"))
+            }
+        }
+    }
+
+    /// fmi2GetReal for a batch; all or nothing.
+    pub fn get_reals(&self, vrs: &[u32], values: &mut [f64]) -> Result<(), String> {
+        let mut outputs: Option<Outputs> = None;
+        // param_field needs a &mut; a copy of 14 numbers is cheaper than a second table.
+        let mut params = self.params.clone();
+        for (vr, slot) in vrs.iter().zip(values.iter_mut()) {
+            let var = Var::from_vr(*vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+            *slot = if let Some(field) = param_field(&mut params, var) {
+                *field
+            } else {
+                match var {
+                    Var::ElbowAngle => self.elbow_angle,
+                    Var::ElbowAngleReference => self.elbow_angle_reference,
+                    _ => {
+                        if outputs.is_none() {
+                            outputs = Some(self.outputs()?);
+                        }
+                        let o = outputs.as_ref().ok_or("outputs unavailable")?;
+                        output_value(o, var)
+                            .ok_or_else(|| format!("{} has no value", var.info().name))?
+                    }
+                }
+            };
+        }
+        Ok(())
+    }
+
+    /// fmi2SetReal for a batch; all or nothing (checked on a copy, committed at the end).
+    pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
+        let mut next_params = self.params.clone();
+        let mut next_angle = self.elbow_angle;
+        let mut next_reference = self.elbow_angle_reference;
+        let mut gains_changed = false;
+        for (vr, &value) in vrs.iter().zip(values.iter()) {
+            let var = Var::from_vr(*vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+            let info = var.info();
+            if !value.is_finite() {
+                return Err(format!("{} = {value}: not a finite number", info.name));
+            }
+            match info.causality {
+                Causality::Input => match var {
+                    Var::ElbowAngle => next_angle = value,
+                    _ => next_reference = value,
+                },
+                Causality::Parameter => {
+                    let before_init =
+                        matches!(self.state, State::Instantiated | State::InitializationMode);
+                    if !before_init && info.variability != Variability::Tunable {
+                        return Err(format!(
+                            "{} is a fixed parameter: it can be set only before fmi2ExitInitializationMode",
+                            info.name
+                        ));
+                    }
+                    set_param_field(&mut next_params, var, value)?;
+                    gains_changed |= info.variability == Variability::Tunable;
+                }
+                Causality::Output | Causality::Local => {
+                    return Err(format!("{} is an output: it cannot be set", info.name));
+                }
+            }
+        }
+        if gains_changed {
+            if let Some(c) = self.controller.as_mut() {
+                c.set_gains(next_params.kp, next_params.ki, next_params.kd)
+                    .map_err(|e| format!("invalid parameter: {e}"))?;
+            }
+        }
+        self.params = next_params;
+        self.elbow_angle = next_angle;
+        self.elbow_angle_reference = next_reference;
+        Ok(())
+    }
+
+    pub fn setup_experiment(
+        &mut self,
+        start_time: f64,
+        stop_time: Option<f64>,
+    ) -> Result<(), String> {
+        if !start_time.is_finite() {
+            return Err(format!("startTime = {start_time}: not a finite number"));
+        }
+        if let Some(stop) = stop_time {
+            if !stop.is_finite() || stop < start_time {
+                return Err(format!(
+                    "stopTime = {stop}: must be finite and >= startTime = {start_time}"
+                ));
+            }
+        }
+        self.start_time = start_time;
+        self.stop_time = stop_time;
+        self.time = start_time;
+        Ok(())
+    }
+
+    pub fn enter_initialization_mode(&mut self) {
+        self.time = self.start_time;
+        self.state = State::InitializationMode;
+    }
+
+    /// Validates the parameters and starts the controller at rest at the reference.
+    pub fn exit_initialization_mode(&mut self) -> Result<(), String> {
+        self.params
+            .validate()
+            .map_err(|e| format!("invalid parameter: {e}"))?;
+        let c = Controller::new(self.params.clone(), self.start_time, self.inputs())
+            .map_err(|e| format!("cannot start the controller: {e}"))?;
+        self.controller = Some(c);
+        self.time = self.start_time;
+        self.state = State::StepComplete;
+        Ok(())
+    }
+
+    /// fmi2DoStep: checks the communication point, the step size and the stop time,
+    /// then advances the controller by `h` with the inputs last set.
+    pub fn do_step(&mut self, communication_point: f64, h: f64) -> Result<(), String> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!(
+                "communicationStepSize = {h}: must be finite and > 0"
+            ));
+        }
+        let tolerance = TIME_TOLERANCE * self.time.abs().max(1.0);
+        if !communication_point.is_finite() || (communication_point - self.time).abs() > tolerance {
+            return Err(format!(
+                "currentCommunicationPoint = {communication_point} does not match the FMU's time {}",
+                self.time
+            ));
+        }
+        let next_time = communication_point + h;
+        if let Some(stop) = self.stop_time {
+            if next_time > stop + TIME_TOLERANCE * stop.abs().max(1.0) {
+                return Err(format!(
+                    "step to t = {next_time} goes past stopTime = {stop}"
+                ));
+            }
+        }
+        let inputs = self.inputs();
+        let c = self
+            .controller
+            .as_mut()
+            .ok_or("no controller: the FMU is not initialized")?;
+        c.do_step(inputs, h)
+            .map_err(|e| format!("controller step from t = {communication_point} failed: {e}"))?;
+        self.time = next_time;
+        Ok(())
+    }
+}
+
+/// Tag stored in every live instance, checked at each entry point, so that a pointer to
+/// something else (a freed instance, an FMU state passed as a component) is rejected
+/// instead of being used as an instance.
+pub const INSTANCE_TAG: u64 = 0x4e4d_4349_4e53_5421; // "NMCINST!"
+
+/// The object behind an `fmi2Component`.
+pub struct Instance {
+    pub tag: u64,
+    pub logger: Logger,
+    pub core: Core,
+}
+
+impl Instance {
+    pub fn new(logger: Logger) -> Instance {
+        Instance {
+            tag: INSTANCE_TAG,
+            logger,
+            core: Core::new(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const VR_ANGLE: u32 = Var::ElbowAngle.info().value_reference;
+    const VR_KP: u32 = Var::Kp.info().value_reference;
+    const VR_TDE: u32 = Var::TDe.info().value_reference;
+    const VR_FLEX: u32 = Var::FlexorActivation.info().value_reference;
+
+    fn running() -> Core {
+        let mut c = Core::new();
+        c.setup_experiment(0.0, None).expect("setup");
+        c.enter_initialization_mode();
+        c.exit_initialization_mode().expect("init");
+        c
+    }
+
+    /// The XML's start values are the controller crate's defaults: the FMU and the crate
+    /// agree on the model out of the box.
+    #[test]
+    fn start_values_are_the_controller_defaults() {
+        assert_eq!(start_params(), Params::default());
+        let deg88 = 88.0_f64.to_radians();
+        assert!((start_value(Var::ElbowAngle) - deg88).abs() < 1e-15);
+        assert!((start_value(Var::ElbowAngleReference) - deg88).abs() < 1e-15);
+    }
+
+    /// Every variable of the XML can be read once the FMU runs, and the value read is
+    /// the start value for inputs and parameters.
+    #[test]
+    fn every_variable_is_mapped() {
+        let c = running();
+        for info in VARIABLES.iter() {
+            let mut v = [f64::NAN];
+            c.get_reals(&[info.value_reference], &mut v)
+                .expect(info.name);
+            assert!(v[0].is_finite(), "{}", info.name);
+            if let Some(s) = info.start {
+                assert_eq!(v[0], s, "{}", info.name);
+            }
+        }
+    }
+
+    #[test]
+    fn set_rules() {
+        let mut c = Core::new();
+        // Before init: any parameter, but no output and nothing non-finite.
+        c.set_reals(&[VR_TDE], &[0.02]).expect("fixed before init");
+        assert!(c
+            .set_reals(&[VR_FLEX], &[0.5])
+            .unwrap_err()
+            .contains("output"));
+        assert!(c
+            .set_reals(&[VR_ANGLE], &[f64::NAN])
+            .unwrap_err()
+            .contains("finite"));
+        assert!(c
+            .set_reals(&[424_242], &[1.0])
+            .unwrap_err()
+            .contains("424242"));
+        // All or nothing: the valid first value is not applied when the second fails.
+        assert!(c.set_reals(&[VR_ANGLE, VR_FLEX], &[1.0, 0.5]).is_err());
+        assert_eq!(c.elbow_angle, start_value(Var::ElbowAngle));
+
+        let mut c = running();
+        assert!(c
+            .set_reals(&[VR_TDE], &[0.02])
+            .unwrap_err()
+            .contains("fixed"));
+        c.set_reals(&[VR_KP], &[15.0]).expect("tunable");
+        assert_eq!(c.controller.as_ref().map(|k| k.params().kp), Some(15.0));
+        let err = c.set_reals(&[VR_KP], &[-1.0]).unwrap_err();
+        assert!(err.contains("kp"), "{err}");
+        assert_eq!(c.params.kp, 15.0, "rejected gain not stored");
+    }
+
+    #[test]
+    fn invalid_parameter_fails_initialization_by_name() {
+        let mut c = Core::new();
+        c.set_reals(&[Var::MF.info().value_reference], &[0.0])
+            .expect("stored");
+        c.enter_initialization_mode();
+        let err = c.exit_initialization_mode().unwrap_err();
+        assert!(err.contains("m_f"), "{err}");
+        assert!(c.controller.is_none());
+    }
+
+    #[test]
+    fn do_step_checks() {
+        let mut c = running();
+        assert!(c.do_step(0.0, 0.0).unwrap_err().contains("> 0"));
+        assert!(c.do_step(0.0, -1e-3).is_err());
+        assert!(c.do_step(0.0, f64::NAN).is_err());
+        assert!(c
+            .do_step(0.001, 0.001)
+            .unwrap_err()
+            .contains("does not match"));
+        c.do_step(0.0, 0.001).expect("step");
+        assert_eq!(c.time, 0.001);
+        // A master that accumulates t += h is within the tolerance.
+        c.do_step(0.001 + 1e-15, 0.001)
+            .expect("rounding-level mismatch is accepted");
+        let mut c = Core::new();
+        c.setup_experiment(0.0, Some(0.002)).expect("setup");
+        c.enter_initialization_mode();
+        c.exit_initialization_mode().expect("init");
+        c.do_step(0.0, 0.002).expect("up to stop time");
+        assert!(c.do_step(0.002, 0.001).unwrap_err().contains("stopTime"));
+    }
+}

@@ -1,0 +1,472 @@
+//! FMU state snapshots (fmi2GetFMUstate & co.) and their byte format
+//! (fmi2SerializeFMUstate & co.).
+//!
+//! A snapshot is a copy of the instance's [`Core`]: the FMI machine state, parameter
+//! and input values, the experiment's times and the controller. It excludes the
+//! logger, the instance name and the master's environment pointer, which belong to the
+//! instance that restores it.
+//!
+//! Byte format, version 1, all integers and floats little-endian, 8 bytes each except
+//! the trailing CRC:
+//!
+//! | offset | field |
+//! |---|---|
+//! | 0 | magic `NMCFMUST` (8 bytes) |
+//! | 8 | format version (u64) = 1 |
+//! | 16 | payload length in bytes (u64) |
+//! | 24 | model fingerprint: CRC-32 of the GUID (u64) |
+//! | 32 | payload: a sequence of u64 / f64 words (below) |
+//! | 32 + len | CRC-32 (IEEE) of all preceding bytes (u32) |
+//!
+//! Payload words: machine state (u64, the state's bit); number of parameters (u64) and
+//! the parameters (f64, in `Params` field order); elbow_angle, elbow_angle_reference,
+//! start_time (f64); stop time defined (u64 0/1), stop_time, time (f64); controller
+//! present (u64 0/1), and if present: time, integral, d_filter, reference, the flexor's
+//! and the extensor's (neural_excitation, activation) (f64), the number of history
+//! samples (u64) and the samples (time, angle) (f64 pairs).
+//!
+//! Decoding checks every one of these (magic, version, length, fingerprint, CRC, word
+//! ranges, trailing bytes) and rebuilds the controller through
+//! `Controller::from_state`, which validates the dynamic state; any failure is an
+//! error message, never a partly restored instance.
+
+use controller::{ActivationState, Controller, ControllerState, Params};
+
+use crate::instance::Core;
+use crate::model_description::GUID;
+use crate::states::State;
+
+pub const MAGIC: [u8; 8] = *b"NMCFMUST";
+pub const FORMAT_VERSION: u64 = 1;
+const HEADER_LEN: usize = 32;
+const CRC_LEN: usize = 4;
+const N_PARAMS: u64 = 14;
+
+/// Tag stored in every live snapshot (cf. `INSTANCE_TAG`).
+pub const SNAPSHOT_TAG: u64 = 0x4e4d_4353_4e41_5021; // "NMCSNAP!"
+
+/// The object behind an `fmi2FMUstate`.
+pub struct Snapshot {
+    pub tag: u64,
+    pub core: Core,
+}
+
+impl Snapshot {
+    pub fn new(core: Core) -> Snapshot {
+        Snapshot {
+            tag: SNAPSHOT_TAG,
+            core,
+        }
+    }
+}
+
+fn fingerprint() -> u64 {
+    u64::from(crc32fast::hash(GUID.as_bytes()))
+}
+
+fn params_to_words(p: &Params) -> [f64; N_PARAMS as usize] {
+    [
+        p.kp,
+        p.ki,
+        p.kd,
+        p.t_f,
+        p.t_de,
+        p.t_ne,
+        p.t_naa,
+        p.t_nad,
+        p.m_f,
+        p.m_e,
+        p.c_f,
+        p.c_e,
+        p.a_min,
+        p.max_internal_step,
+    ]
+}
+
+fn params_from_words(w: [f64; N_PARAMS as usize]) -> Params {
+    let [kp, ki, kd, t_f, t_de, t_ne, t_naa, t_nad, m_f, m_e, c_f, c_e, a_min, max_internal_step] =
+        w;
+    Params {
+        kp,
+        ki,
+        kd,
+        t_f,
+        t_de,
+        t_ne,
+        t_naa,
+        t_nad,
+        m_f,
+        m_e,
+        c_f,
+        c_e,
+        a_min,
+        max_internal_step,
+    }
+}
+
+struct Writer(Vec<u8>);
+
+impl Writer {
+    fn u64(&mut self, x: u64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    fn f64(&mut self, x: f64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
+fn payload(core: &Core) -> Vec<u8> {
+    let mut w = Writer(Vec::with_capacity(256));
+    w.u64(u64::from(core.state.bit()));
+    w.u64(N_PARAMS);
+    for x in params_to_words(&core.params) {
+        w.f64(x);
+    }
+    w.f64(core.elbow_angle);
+    w.f64(core.elbow_angle_reference);
+    w.f64(core.start_time);
+    w.u64(u64::from(core.stop_time.is_some()));
+    w.f64(core.stop_time.unwrap_or(0.0));
+    w.f64(core.time);
+    match &core.controller {
+        None => w.u64(0),
+        Some(c) => {
+            w.u64(1);
+            let s = c.state();
+            for x in [
+                s.time,
+                s.integral,
+                s.d_filter,
+                s.reference,
+                s.flexor.neural_excitation,
+                s.flexor.activation,
+                s.extensor.neural_excitation,
+                s.extensor.activation,
+            ] {
+                w.f64(x);
+            }
+            w.u64(s.history.len() as u64);
+            for (t, y) in s.history {
+                w.f64(t);
+                w.f64(y);
+            }
+        }
+    }
+    w.0
+}
+
+/// The serialized form of `core`.
+pub fn encode(core: &Core) -> Vec<u8> {
+    let body = payload(core);
+    let mut out = Vec::with_capacity(HEADER_LEN + body.len() + CRC_LEN);
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(&fingerprint().to_le_bytes());
+    out.extend_from_slice(&body);
+    let crc = crc32fast::hash(&out);
+    out.extend_from_slice(&crc.to_le_bytes());
+    out
+}
+
+/// Length of [`encode`]'s result, without building it.
+pub fn encoded_len(core: &Core) -> usize {
+    let history = core.controller.as_ref().map_or(0, |c| c.history_len());
+    let controller_words = if core.controller.is_some() {
+        8 + 1 + 2 * history
+    } else {
+        0
+    };
+    let words = 1 + 1 + N_PARAMS as usize + 3 + 3 + 1 + controller_words;
+    HEADER_LEN + 8 * words + CRC_LEN
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl Reader<'_> {
+    fn word(&mut self, what: &str) -> Result<[u8; 8], String> {
+        let end = self.pos + 8;
+        let chunk = self
+            .bytes
+            .get(self.pos..end)
+            .ok_or_else(|| format!("payload ends at byte {} while reading {what}", self.pos))?;
+        self.pos = end;
+        let mut w = [0u8; 8];
+        w.copy_from_slice(chunk);
+        Ok(w)
+    }
+    fn u64(&mut self, what: &str) -> Result<u64, String> {
+        self.word(what).map(u64::from_le_bytes)
+    }
+    fn f64(&mut self, what: &str) -> Result<f64, String> {
+        let x = f64::from_le_bytes(self.word(what)?);
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(format!("{what} = {x}: not finite"))
+        }
+    }
+    fn flag(&mut self, what: &str) -> Result<bool, String> {
+        match self.u64(what)? {
+            0 => Ok(false),
+            1 => Ok(true),
+            other => Err(format!("{what} = {other}: must be 0 or 1")),
+        }
+    }
+}
+
+/// Parses and checks a serialized state (see the module doc for the checks).
+pub fn decode(bytes: &[u8]) -> Result<Core, String> {
+    if bytes.len() < HEADER_LEN + CRC_LEN {
+        return Err(format!(
+            "{} bytes: shorter than the {}-byte header and checksum",
+            bytes.len(),
+            HEADER_LEN + CRC_LEN
+        ));
+    }
+    if bytes[..8] != MAGIC {
+        return Err("wrong magic bytes: not a serialized state of this FMU".into());
+    }
+    let header_word = |i: usize| {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(&bytes[8 * i..8 * i + 8]);
+        u64::from_le_bytes(w)
+    };
+    let version = header_word(1);
+    if version != FORMAT_VERSION {
+        return Err(format!(
+            "format version {version}; this FMU reads version {FORMAT_VERSION}"
+        ));
+    }
+    let declared = header_word(2);
+    let expected_total = usize::try_from(declared)
+        .ok()
+        .and_then(|n| n.checked_add(HEADER_LEN + CRC_LEN))
+        .ok_or_else(|| format!("payload length {declared} is impossible"))?;
+    if bytes.len() != expected_total {
+        return Err(format!(
+            "{} bytes, but the header announces {expected_total} (truncated or padded)",
+            bytes.len()
+        ));
+    }
+    let crc_at = bytes.len() - CRC_LEN;
+    let mut stored = [0u8; 4];
+    stored.copy_from_slice(&bytes[crc_at..]);
+    let stored = u32::from_le_bytes(stored);
+    let computed = crc32fast::hash(&bytes[..crc_at]);
+    if stored != computed {
+        return Err(format!("checksum mismatch (stored {stored:#010x}, computed {computed:#010x}): the bytes are corrupt"));
+    }
+    if header_word(3) != fingerprint() {
+        return Err("state of another model (GUID fingerprint differs)".into());
+    }
+
+    let mut r = Reader {
+        bytes: &bytes[HEADER_LEN..crc_at],
+        pos: 0,
+    };
+    let state_bit = r.u64("machine state")?;
+    let state = u32::try_from(state_bit)
+        .ok()
+        .and_then(State::from_bit)
+        .ok_or_else(|| format!("machine state {state_bit}: not a state"))?;
+    let n_params = r.u64("parameter count")?;
+    if n_params != N_PARAMS {
+        return Err(format!("{n_params} parameters; expected {N_PARAMS}"));
+    }
+    let mut words = [0.0; N_PARAMS as usize];
+    for (i, w) in words.iter_mut().enumerate() {
+        *w = r.f64(&format!("parameter {i}"))?;
+    }
+    let params = params_from_words(words);
+    let elbow_angle = r.f64("elbow_angle")?;
+    let elbow_angle_reference = r.f64("elbow_angle_reference")?;
+    let start_time = r.f64("start_time")?;
+    let stop_defined = r.flag("stop time flag")?;
+    let stop_time = r.f64("stop_time")?;
+    let time = r.f64("time")?;
+    let controller = if r.flag("controller flag")? {
+        let mut f = [0.0; 8];
+        for (i, x) in f.iter_mut().enumerate() {
+            *x = r.f64(&format!("controller word {i}"))?;
+        }
+        let n = r.u64("history length")?;
+        // Each sample takes 16 bytes: a length beyond what is left is corrupt, and
+        // checking first keeps a hostile length from reserving memory.
+        let left = (r.bytes.len() - r.pos) / 16;
+        let n = usize::try_from(n)
+            .ok()
+            .filter(|&n| n <= left)
+            .ok_or_else(|| format!("history length {n}: more samples than bytes left"))?;
+        let mut history = Vec::with_capacity(n);
+        for i in 0..n {
+            history.push((
+                r.f64(&format!("history[{i}].time"))?,
+                r.f64(&format!("history[{i}].angle"))?,
+            ));
+        }
+        let state = ControllerState {
+            time: f[0],
+            integral: f[1],
+            d_filter: f[2],
+            reference: f[3],
+            flexor: ActivationState {
+                neural_excitation: f[4],
+                activation: f[5],
+            },
+            extensor: ActivationState {
+                neural_excitation: f[6],
+                activation: f[7],
+            },
+            history,
+        };
+        Some(Controller::from_state(params.clone(), state).map_err(|e| e.to_string())?)
+    } else {
+        None
+    };
+    if r.pos != r.bytes.len() {
+        return Err(format!(
+            "{} unexpected bytes after the payload",
+            r.bytes.len() - r.pos
+        ));
+    }
+    if matches!(state, State::StepComplete | State::Terminated) && controller.is_none() {
+        return Err(format!("machine state {state} without a controller"));
+    }
+    Ok(Core {
+        state,
+        params,
+        elbow_angle,
+        elbow_angle_reference,
+        start_time,
+        stop_time: stop_defined.then_some(stop_time),
+        time,
+        controller,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stepped(n: usize) -> Core {
+        let mut c = Core::new();
+        c.setup_experiment(0.0, Some(10.0)).expect("setup");
+        c.enter_initialization_mode();
+        c.exit_initialization_mode().expect("init");
+        for k in 0..n {
+            c.elbow_angle = 1.5 - 0.001 * k as f64;
+            c.do_step(c.time, 1e-3).expect("step");
+        }
+        c
+    }
+
+    fn same(a: &Core, b: &Core) {
+        assert_eq!(a.state, b.state);
+        assert_eq!(a.params, b.params);
+        assert_eq!(a.elbow_angle.to_bits(), b.elbow_angle.to_bits());
+        assert_eq!(a.time.to_bits(), b.time.to_bits());
+        assert_eq!(a.stop_time, b.stop_time);
+        assert_eq!(
+            a.controller.as_ref().map(Controller::state),
+            b.controller.as_ref().map(Controller::state)
+        );
+    }
+
+    #[test]
+    fn round_trip_before_and_after_init() {
+        for core in [Core::new(), stepped(0), stepped(50)] {
+            let bytes = encode(&core);
+            assert_eq!(bytes.len(), encoded_len(&core));
+            let back = decode(&bytes).expect("decodes");
+            same(&core, &back);
+            // Encoding is deterministic: same state, same bytes.
+            assert_eq!(encode(&back), bytes);
+        }
+    }
+
+    /// The restored copy continues bit-identically.
+    #[test]
+    fn restored_state_continues_identically() {
+        let mut a = stepped(40);
+        let mut b = decode(&encode(&a)).expect("decodes");
+        for k in 0..60 {
+            let y = 1.4 + 0.002 * k as f64;
+            a.elbow_angle = y;
+            b.elbow_angle = y;
+            a.do_step(a.time, 1e-3).expect("a");
+            b.do_step(b.time, 1e-3).expect("b");
+            let (oa, ob) = (
+                a.controller.as_ref().map(|c| c.outputs()),
+                b.controller.as_ref().map(|c| c.outputs()),
+            );
+            assert_eq!(format!("{oa:?}"), format!("{ob:?}"));
+        }
+    }
+
+    #[test]
+    fn every_truncation_is_rejected() {
+        let bytes = encode(&stepped(10));
+        for n in 0..bytes.len() {
+            assert!(decode(&bytes[..n]).is_err(), "prefix of {n} bytes accepted");
+        }
+    }
+
+    #[test]
+    fn every_single_bit_flip_is_rejected() {
+        let bytes = encode(&stepped(10));
+        for i in 0..bytes.len() {
+            for bit in [0u8, 3, 7] {
+                let mut b = bytes.clone();
+                b[i] ^= 1 << bit;
+                assert!(
+                    decode(&b).is_err(),
+                    "flip of bit {bit} in byte {i} accepted"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn clear_messages() {
+        let bytes = encode(&stepped(5));
+        let mut b = bytes.clone();
+        b[0] = b'X';
+        assert!(decode(&b).unwrap_err().contains("magic"));
+        let mut b = bytes.clone();
+        b[8] = 2;
+        assert!(decode(&b).unwrap_err().contains("version"));
+        let mut b = bytes.clone();
+        let mid = b.len() / 2;
+        b[mid] ^= 0xff;
+        assert!(decode(&b).unwrap_err().contains("checksum"));
+        assert!(decode(&bytes[..bytes.len() - 1])
+            .unwrap_err()
+            .contains("truncated"));
+        assert!(decode(&[]).unwrap_err().contains("shorter"));
+    }
+
+    /// A state with a valid checksum but impossible content (here: an activation of 7)
+    /// is refused by the controller's own state validation.
+    #[test]
+    fn semantically_invalid_payload_is_rejected() {
+        let core = stepped(5);
+        let mut body = payload(&core);
+        // Offset of flexor.activation: state, count, 14 params, 6 words, flag, 5 words.
+        let at = 8 * (1 + 1 + 14 + 6 + 1 + 5);
+        body[at..at + 8].copy_from_slice(&7.0f64.to_le_bytes());
+        let mut out = Vec::new();
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        out.extend_from_slice(&fingerprint().to_le_bytes());
+        out.extend_from_slice(&body);
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        let err = decode(&out).unwrap_err();
+        assert!(err.contains("flexor.activation"), "{err}");
+    }
+}
