@@ -4,11 +4,15 @@ that drives the controller crate directly."""
 import os
 import pathlib
 import subprocess
+import sys
 
 import fmpy
 import pytest
 
 from helpers import FMU_PATH, ROOT
+
+# scripts/forearm_1dof.py, the 1-DOF plant shared with the main job.
+sys.path.insert(0, str(ROOT / "scripts"))
 
 
 def _newest_source_mtime():

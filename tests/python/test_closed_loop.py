@@ -1,37 +1,24 @@
 """Closed loop driven step by step from Python (FMI master loop with FMPy's FMU2Slave):
 a 1-DOF forearm under gravity held by the FMU (SPEC §5, SPEC §4 "Loop gain and stability").
 
-The plant: I*theta'' = M_f*N_a,f - M_e*N_a,e - m*g*d*sin(theta) - c*theta'
-- I = 0.0324 kg m^2: lower arm about the elbow without added mass (paper, SPEC §6);
-- gravity: 1.35 kg with its centre of mass 0.14 m from the axis (SPEC §6), upper arm
-  vertical, so the moment is m*g*d*sin(theta) = 1.85 N m at 88 deg, switched on at t = 0
-  as in simulation 27 ("stepwise applied gravity");
-- muscles: moment = activation x capacity (M_f = 68.8, M_e = 38.6 N m, the FMU's own
-  parameter values), held constant over each 1 ms communication step;
-- c = 5 N m s/rad of rotational damping, standing for the muscles' intrinsic damping
-  (the eccentric force-velocity branch, SPEC §4). Without it the loop is unstable: an
-  inertia driven by ideal torque actuators has a phase margin of about -115 deg with
-  these gains. Linear analysis of L(s) = C(s) e^{-0.034 s} A(s) P(s) with
-  C = kp + ki/s + kd s/(T_f s + 1), A = (1/(T_ne s + 1)) (1/(T_naa s + 1) + 1/(T_nad s + 1))
-  (flexors rise through T_naa while extensors fall through T_nad: the x2 effective gain),
-  P = 1/(I s^2 + c s), evaluated numerically over frequency (see
-  `loop_margins` below, asserted in test_linear_margins):
-      c = 0   -> phase margin about -117 deg      c = 3 -> +17 deg, gain margin 2 dB
-      c = 5   -> phase margin +42 deg at 2.0 Hz, gain margin 7 dB at 4.6 Hz
-  c = 5 N m s/rad is within the "few N m s/rad" SPEC §4 estimates for active muscle
-  and leaves margin for the nonlinearities (activation bounds, asymmetric time constants).
+The plant is scripts/forearm_1dof.py (also the README's main job):
+I*theta'' = M_f*N_a,f - M_e*N_a,e - m*g*d*sin(theta) - c*theta', I = 0.0324 kg m^2,
+a gravity moment of 1.85 N m at 88 deg, c = 5 N m s/rad standing for the muscles'
+intrinsic damping. Without it the loop is unstable. Linear analysis of
+L(s) = C(s) e^{-0.034 s} A(s) P(s) with C = kp + ki/s + kd s/(T_f s + 1),
+A = (1/(T_ne s + 1)) (1/(T_naa s + 1) + 1/(T_nad s + 1)) (flexors rise through T_naa while
+extensors fall through T_nad: the x2 effective gain), P = 1/(I s^2 + c s), evaluated
+numerically over frequency (`loop_margins`, asserted in test_linear_margins):
+    c = 0   -> phase margin about -117 deg      c = 3 -> +17 deg, gain margin 2 dB
+    c = 5   -> phase margin +42 deg at 2.0 Hz, gain margin 7 dB at 4.6 Hz
+c = 5 N m s/rad is within the "few N m s/rad" SPEC §4 estimates for active muscle and
+leaves margin for the nonlinearities (activation bounds, asymmetric time constants).
 """
-import math
-
 import numpy as np
 import pytest
 
-from helpers import Instance, START, THETA0
-
-I = 0.0324
-GRAVITY_MOMENT = 1.35 * 9.81 * 0.14
-DAMPING = 5.0
-H = 1e-3
+from forearm_1dof import DAMPING, INERTIA as I, run as run_loop
+from helpers import START
 
 
 def loop_margins(c, kp=34.0, ki=97.0, kd=1.5):
@@ -62,33 +49,10 @@ def test_linear_margins():
     assert pm > 35 and gm > 5, (pm, gm)
 
 
-def run(unzipdir, gains, damping=DAMPING, duration=2.0, name="loop"):
-    inst = Instance(unzipdir, name)
-    inst.initialize(stop_time=duration, **gains)
-    m_f, m_e = START["M_f"], START["M_e"]
-    theta, omega, t = THETA0, 0.0, 0.0
-    thetas = [theta]
-
-    def accel(th, om, tau_m):
-        return (tau_m - GRAVITY_MOMENT * math.sin(th) - damping * om) / I
-
-    for _ in range(round(duration / H)):
-        inst.set(elbow_angle=theta)
-        inst.fmu.doStep(t, H)
-        t += H
-        a_f, a_e = inst.get("flexor_activation", "extensor_activation")
-        tau = m_f * a_f - m_e * a_e
-        # RK4 over the step with the activations held (zero-order hold).
-        k1 = (omega, accel(theta, omega, tau))
-        k2 = (omega + H / 2 * k1[1], accel(theta + H / 2 * k1[0], omega + H / 2 * k1[1], tau))
-        k3 = (omega + H / 2 * k2[1], accel(theta + H / 2 * k2[0], omega + H / 2 * k2[1], tau))
-        k4 = (omega + H * k3[1], accel(theta + H * k3[0], omega + H * k3[1], tau))
-        theta += H / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-        omega += H / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-        thetas.append(theta)
-    inst.fmu.terminate()
-    inst.free()
-    return np.degrees(np.array(thetas))
+def run(unzipdir, gains, damping=DAMPING, duration=2.0):
+    """Elbow angle [deg] at every 1 ms communication point."""
+    rows = run_loop(unzipdir, gains, damping=damping, duration=duration, h=1e-3)
+    return np.degrees(np.array([r[1] for r in rows]))
 
 
 def test_default_gains_hold_the_posture_and_open_loop_falls(unzipdir):
