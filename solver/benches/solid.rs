@@ -1,0 +1,137 @@
+//! Solid element throughput (docs/solid-element.md §Benchmark).
+//!
+//! * `hex8_compute`: one `Hex8::compute` (distorted, deformed, moving element,
+//!   hourglass on) — element updates per second on one core.
+//! * `element_loop_10k`: the solid part of one explicit step over a 10 000-element
+//!   block (25 × 20 × 20) without the engine: gather, compute, scatter, then the
+//!   lumped-mass central-difference update of all nodes.
+//! * `engine_step_10k`: `Simulation::step` of the same block built as a model
+//!   (fixed face, constant tip load), everything the engine does per step.
+//!
+//! Short measurement (the CI does not run benches): `cargo bench -p solver --bench solid`.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+use nalgebra::{Matrix3, Vector3};
+use solver::fe::curve::Curve;
+use solver::fe::elements::hex8::{Hex8, HourglassControl, NATURAL_COORDINATES};
+use solver::fe::materials::NeoHookean;
+use solver::fe::mesh;
+use solver::fe::model::{Control, Element, Load, Material, Model, Motion, Node, RigidBody};
+use solver::fe::Simulation;
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+fn bone() -> NeoHookean {
+    NeoHookean { density: 2000.0, young: 1.8e10, poisson: 0.3 }
+}
+
+fn block_10k() -> (Vec<Vector3<f64>>, Vec<[usize; 8]>, [usize; 3]) {
+    let div = [25, 20, 20];
+    let (nodes, elements) = mesh::block(Vector3::zeros(), Vector3::new(0.25, 0.2, 0.2), div);
+    (nodes, elements, div)
+}
+
+fn single_element(c: &mut Criterion) {
+    let reference: [Vector3<f64>; 8] = NATURAL_COORDINATES
+        .map(|n| Vector3::new(n[0] + 0.05 * n[1] * n[2], n[1] - 0.04 * n[0], n[2] + 0.03 * n[0] * n[1]) * 0.005);
+    let hex = Hex8::new(&reference).expect("valid element");
+    let f = Matrix3::new(1.01, 0.02, 0.0, -0.01, 0.99, 0.01, 0.0, 0.015, 1.005);
+    let x = reference.map(|p| f * p + Vector3::new(0.0, 1e-5 * p.x, 0.0));
+    let v = reference.map(|p| Vector3::new(0.1 * p.y, -0.2 * p.z, 0.05 * p.x));
+    let (mat, hg) = (bone(), HourglassControl::default());
+    let mut group = c.benchmark_group("solid");
+    group.measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_secs(1));
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("hex8_compute", |b| {
+        b.iter(|| hex.compute(black_box(&x), black_box(&v), black_box(&mat), black_box(&hg)).expect("valid"))
+    });
+    // The same without hourglass control: the cost of the co-rotated hourglass
+    // stiffness (polar decomposition, modes, moment projection) is the difference.
+    let off = HourglassControl { coefficient: 0.0 };
+    group.bench_function("hex8_compute_no_hourglass", |b| {
+        b.iter(|| hex.compute(black_box(&x), black_box(&v), black_box(&mat), black_box(&off)).expect("valid"))
+    });
+    group.finish();
+}
+
+fn element_loop(c: &mut Criterion) {
+    let (nodes, elements, _) = block_10k();
+    let mat = bone();
+    let hg = HourglassControl::default();
+    let hexes: Vec<Hex8> =
+        elements.iter().map(|e| Hex8::new(&mesh::element_nodes(&nodes, e)).expect("valid")).collect();
+    let mut mass = vec![0.0; nodes.len()];
+    for (e, h) in elements.iter().zip(&hexes) {
+        for (k, m) in h.lumped_masses(mat.density).iter().enumerate() {
+            mass[e[k]] += m;
+        }
+    }
+    // A small non-uniform deformation so that every branch does real work.
+    let mut x: Vec<Vector3<f64>> = nodes.iter().map(|p| p + Vector3::new(1e-5 * p.y, 1e-5 * p.x * p.x, 0.0)).collect();
+    let mut v = vec![Vector3::new(0.0, 1e-3, 0.0); nodes.len()];
+    let mut force = vec![Vector3::zeros(); nodes.len()];
+    let mut group = c.benchmark_group("solid");
+    group.sample_size(20).measurement_time(Duration::from_secs(5)).warm_up_time(Duration::from_secs(1));
+    group.throughput(Throughput::Elements(elements.len() as u64));
+    group.bench_function("element_loop_10k", |b| {
+        b.iter(|| {
+            force.iter_mut().for_each(|f| *f = Vector3::zeros());
+            let mut dt = f64::INFINITY;
+            for (e, h) in elements.iter().zip(&hexes) {
+                let r = h.compute(&mesh::element_nodes(&x, e), &mesh::element_nodes(&v, e), &mat, &hg).expect("valid");
+                dt = dt.min(r.critical_dt);
+                for (k, &n) in e.iter().enumerate() {
+                    force[n] += r.forces[k];
+                }
+            }
+            let dt = 0.9 * dt;
+            for i in 0..x.len() {
+                v[i] -= force[i] * (dt / mass[i]);
+                x[i] += v[i] * dt;
+            }
+            black_box(dt)
+        })
+    });
+    group.finish();
+}
+
+fn engine_step(c: &mut Criterion) {
+    let (nodes, elements, div) = block_10k();
+    let m = bone();
+    let mut materials = BTreeMap::new();
+    materials.insert(
+        "bone".to_string(),
+        Material::NeoHookean { density: m.density, young: m.young, poisson: m.poisson, hourglass: None },
+    );
+    let fixed: Vec<usize> = (0..nodes.len()).filter(|&i| nodes[i].x == 0.0).collect();
+    let tip = mesh::node_index(div, div[0], div[1] / 2, div[2] / 2);
+    let model = Model {
+        title: "bench: 10 000 hex8".into(),
+        nodes: nodes.iter().map(|p| Node::at(p.x, p.y, p.z)).collect(),
+        materials,
+        elements: elements.iter().map(|e| Element::Hex8 { nodes: *e, material: "bone".into(), part: None }).collect(),
+        rigid_bodies: vec![RigidBody {
+            name: "clamp".into(),
+            nodes: fixed,
+            motion: Motion::Fixed,
+            ..RigidBody::default()
+        }],
+        loads: vec![Load::NodeForce {
+            node: tip,
+            force: Vector3::new(0.0, -100.0, 0.0),
+            curve: Some(Curve::Constant { value: 1.0 }),
+        }],
+        // No energy-balance abort: its relative error is noise in the first steps.
+        control: Control { end_time: 1.0, energy_error_threshold: None, ..Control::default() },
+        ..Model::default()
+    };
+    let mut sim = Simulation::new(&model).expect("valid model");
+    let mut group = c.benchmark_group("solid");
+    group.sample_size(20).measurement_time(Duration::from_secs(5)).warm_up_time(Duration::from_secs(1));
+    group.throughput(Throughput::Elements(elements.len() as u64));
+    group.bench_function("engine_step_10k", |b| b.iter(|| sim.step().expect("stable step")));
+    group.finish();
+}
+
+criterion_group!(benches, single_element, element_loop, engine_step);
+criterion_main!(benches);

@@ -1,0 +1,512 @@
+//! Reading and writing JSON decks, and checking that a model makes sense.
+//!
+//! Every error names the path of the offending value in the deck
+//! (`elements[12].nodes[1]: node 9999 does not exist`); JSON errors carry the file
+//! name, line and column.
+
+use std::collections::HashSet;
+use std::path::Path;
+
+use nalgebra::Vector3;
+
+use crate::fe::error::DeckError;
+use crate::fe::model::{Element, Joint, JointSpring, Load, Material, Model, Motion, ViaPoint};
+
+/// Reads, parses and validates a deck.
+pub fn load(path: impl AsRef<Path>) -> Result<Model, DeckError> {
+    let path = path.as_ref();
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| DeckError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    from_str(&file, &text)
+}
+
+/// Parses and validates a deck held in memory; `file` names it in errors.
+pub fn from_str(file: &str, text: &str) -> Result<Model, DeckError> {
+    let model: Model = serde_json::from_str(text).map_err(|e| DeckError::Json {
+        file: file.to_string(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })?;
+    validate(&model)?;
+    Ok(model)
+}
+
+/// Writes a model as pretty JSON.
+pub fn save(model: &Model, path: impl AsRef<Path>) -> Result<(), DeckError> {
+    let path = path.as_ref();
+    let file = path.display().to_string();
+    std::fs::write(path, to_string(model)).map_err(|source| DeckError::Io { file, source })
+}
+
+/// The model as pretty JSON.
+pub fn to_string(model: &Model) -> String {
+    // Serializing plain data with string keys cannot fail.
+    serde_json::to_string_pretty(model).unwrap_or_default()
+}
+
+fn bad(path: impl Into<String>, message: impl Into<String>) -> DeckError {
+    DeckError::invalid(path, message)
+}
+
+fn finite_vec(path: &str, v: &Vector3<f64>) -> Result<(), DeckError> {
+    if v.iter().all(|c| c.is_finite()) {
+        Ok(())
+    } else {
+        Err(bad(
+            path,
+            format!("[{}, {}, {}] is not finite", v.x, v.y, v.z),
+        ))
+    }
+}
+
+fn positive(path: &str, v: f64) -> Result<(), DeckError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(path, format!("{v} must be positive")))
+    }
+}
+
+fn non_negative(path: &str, v: f64) -> Result<(), DeckError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(path, format!("{v} must be ≥ 0")))
+    }
+}
+
+fn unit_axis(path: &str, v: &Vector3<f64>) -> Result<(), DeckError> {
+    finite_vec(path, v)?;
+    if v.norm() > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(path, "the axis has zero length"))
+    }
+}
+
+struct Checker<'a> {
+    model: &'a Model,
+}
+
+impl Checker<'_> {
+    fn node(&self, path: String, node: usize) -> Result<(), DeckError> {
+        if node < self.model.nodes.len() {
+            Ok(())
+        } else {
+            Err(bad(
+                path,
+                format!(
+                    "node {node} does not exist (the deck has {} nodes)",
+                    self.model.nodes.len()
+                ),
+            ))
+        }
+    }
+    fn body(&self, path: String, body: usize) -> Result<(), DeckError> {
+        if body < self.model.rigid_bodies.len() {
+            Ok(())
+        } else {
+            Err(bad(
+                path,
+                format!(
+                    "rigid body {body} does not exist (the deck has {})",
+                    self.model.rigid_bodies.len()
+                ),
+            ))
+        }
+    }
+    fn part(&self, path: String, part: &Option<String>) -> Result<(), DeckError> {
+        match part {
+            Some(p) if !self.model.parts.contains(p) => {
+                Err(bad(path, format!("part \"{p}\" is not in parts")))
+            }
+            _ => Ok(()),
+        }
+    }
+    fn material(&self, path: String, name: &str, want_muscle: bool) -> Result<(), DeckError> {
+        match self.model.materials.get(name) {
+            None => Err(bad(path, format!("material \"{name}\" does not exist"))),
+            Some(Material::Muscle(_)) if !want_muscle => Err(bad(
+                path,
+                format!("material \"{name}\" is a muscle material, a solid material is needed"),
+            )),
+            Some(Material::NeoHookean { .. }) if want_muscle => Err(bad(
+                path,
+                format!("material \"{name}\" is not a muscle material"),
+            )),
+            Some(_) => Ok(()),
+        }
+    }
+}
+
+/// Checks references, ranges and shapes; the first problem found is returned.
+pub fn validate(model: &Model) -> Result<(), DeckError> {
+    let c = Checker { model };
+    for (i, n) in model.nodes.iter().enumerate() {
+        finite_vec(&format!("nodes[{i}].position"), &n.position)?;
+        finite_vec(&format!("nodes[{i}].velocity"), &n.velocity)?;
+        non_negative(&format!("nodes[{i}].mass"), n.mass)?;
+    }
+    for (name, m) in &model.materials {
+        let p = format!("materials.{name}");
+        match m {
+            Material::NeoHookean {
+                density,
+                young,
+                poisson,
+                hourglass,
+            } => {
+                positive(&format!("{p}.density"), *density)?;
+                positive(&format!("{p}.young"), *young)?;
+                if !(poisson.is_finite() && *poisson > -1.0 && *poisson < 0.5) {
+                    return Err(bad(
+                        format!("{p}.poisson"),
+                        format!("{poisson} is outside (−1, 0.5)"),
+                    ));
+                }
+                if let Some(h) = hourglass {
+                    non_negative(&format!("{p}.hourglass"), *h)?;
+                }
+                let nh = crate::fe::materials::neo_hookean::NeoHookean {
+                    density: *density,
+                    young: *young,
+                    poisson: *poisson,
+                };
+                nh.validate().map_err(|e| bad(p.clone(), e.to_string()))?;
+            }
+            Material::Muscle(mm) => mm
+                .validate()
+                .map_err(|e| bad(format!("{p}.{e}"), "").strip())?,
+        }
+    }
+    for (i, e) in model.elements.iter().enumerate() {
+        let p = format!("elements[{i}]");
+        match e {
+            Element::Hex8 {
+                nodes,
+                material,
+                part,
+            } => {
+                for (k, &n) in nodes.iter().enumerate() {
+                    c.node(format!("{p}.nodes[{k}]"), n)?;
+                }
+                let distinct: HashSet<_> = nodes.iter().collect();
+                if distinct.len() != 8 {
+                    return Err(bad(format!("{p}.nodes"), "a hex8 needs 8 distinct nodes"));
+                }
+                c.material(format!("{p}.material"), material, false)?;
+                c.part(format!("{p}.part"), part)?;
+            }
+            Element::Muscle {
+                origin,
+                insertion,
+                via,
+                material,
+                pcsa,
+                l_opt,
+                c_sh,
+                mass,
+                activation,
+                part,
+                ..
+            } => {
+                c.node(format!("{p}.origin"), *origin)?;
+                c.node(format!("{p}.insertion"), *insertion)?;
+                if origin == insertion && via.is_empty() {
+                    return Err(bad(
+                        format!("{p}.insertion"),
+                        "origin and insertion are the same node",
+                    ));
+                }
+                for (k, v) in via.iter().enumerate() {
+                    match v {
+                        ViaPoint::Node { node } => c.node(format!("{p}.via[{k}].node"), *node)?,
+                        ViaPoint::Body { body, position } => {
+                            c.body(format!("{p}.via[{k}].body"), *body)?;
+                            finite_vec(&format!("{p}.via[{k}].position"), position)?;
+                        }
+                    }
+                }
+                c.material(format!("{p}.material"), material, true)?;
+                positive(&format!("{p}.pcsa"), *pcsa)?;
+                positive(&format!("{p}.l_opt"), *l_opt)?;
+                positive(&format!("{p}.c_sh"), *c_sh)?;
+                non_negative(&format!("{p}.mass"), *mass)?;
+                if !(0.0..=1.0).contains(activation) {
+                    return Err(bad(
+                        format!("{p}.activation"),
+                        format!("{activation} is outside [0, 1]"),
+                    ));
+                }
+                c.part(format!("{p}.part"), part)?;
+            }
+            Element::Spring {
+                nodes,
+                stiffness,
+                damping,
+                rest_length,
+                part,
+                ..
+            } => {
+                two_nodes(&c, &p, nodes)?;
+                stiffness
+                    .validate()
+                    .map_err(|e| bad(format!("{p}.stiffness.{e}"), "").strip())?;
+                if let Some(d) = damping {
+                    d.validate()
+                        .map_err(|e| bad(format!("{p}.damping.{e}"), "").strip())?;
+                }
+                if let Some(l0) = rest_length {
+                    non_negative(&format!("{p}.rest_length"), *l0)?;
+                }
+                c.part(format!("{p}.part"), part)?;
+            }
+            Element::Damper {
+                nodes,
+                damping,
+                part,
+                ..
+            } => {
+                two_nodes(&c, &p, nodes)?;
+                damping
+                    .validate()
+                    .map_err(|e| bad(format!("{p}.damping.{e}"), "").strip())?;
+                c.part(format!("{p}.part"), part)?;
+            }
+            Element::PointMass { node, mass } => {
+                c.node(format!("{p}.node"), *node)?;
+                non_negative(&format!("{p}.mass"), *mass)?;
+            }
+        }
+    }
+    let mut owner = vec![None; model.nodes.len()];
+    for (b, body) in model.rigid_bodies.iter().enumerate() {
+        let p = format!("rigid_bodies[{b}]");
+        for (k, &n) in body.nodes.iter().enumerate() {
+            c.node(format!("{p}.nodes[{k}]"), n)?;
+            if let Some(other) = owner[n] {
+                return Err(bad(
+                    format!("{p}.nodes[{k}]"),
+                    format!("node {n} already belongs to rigid body {other}"),
+                ));
+            }
+            owner[n] = Some(b);
+        }
+        for (k, lump) in body.extra_mass.iter().enumerate() {
+            non_negative(&format!("{p}.extra_mass[{k}].mass"), lump.mass)?;
+            finite_vec(&format!("{p}.extra_mass[{k}].center"), &lump.center)?;
+            if lump.inertia.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(bad(format!("{p}.extra_mass[{k}].inertia"), "not finite"));
+            }
+        }
+        finite_vec(&format!("{p}.velocity"), &body.velocity)?;
+        finite_vec(&format!("{p}.angular_velocity"), &body.angular_velocity)?;
+        if let Motion::PrescribedRotation { point, axis, angle } = &body.motion {
+            finite_vec(&format!("{p}.motion.point"), point)?;
+            unit_axis(&format!("{p}.motion.axis"), axis)?;
+            angle
+                .validate()
+                .map_err(|e| bad(format!("{p}.motion.angle.{e}"), "").strip())?;
+        }
+    }
+    for (j, joint) in model.joints.iter().enumerate() {
+        let p = format!("joints[{j}]");
+        let (body_a, body_b, point, k) = match joint {
+            Joint::Revolute {
+                body_a,
+                body_b,
+                point,
+                axis,
+                spring,
+                damping,
+                penalty_stiffness,
+                initial_angle,
+                ..
+            } => {
+                unit_axis(&format!("{p}.axis"), axis)?;
+                non_negative(&format!("{p}.damping"), *damping)?;
+                if !initial_angle.is_finite() {
+                    return Err(bad(format!("{p}.initial_angle"), "not finite"));
+                }
+                match spring {
+                    Some(JointSpring::Stops {
+                        neutral,
+                        range,
+                        stiffness,
+                        stiffness_outside,
+                    }) => {
+                        non_negative(&format!("{p}.spring.stiffness"), *stiffness)?;
+                        non_negative(&format!("{p}.spring.stiffness_outside"), *stiffness_outside)?;
+                        if !(range[0].is_finite() && range[1].is_finite() && range[0] < range[1]) {
+                            return Err(bad(format!("{p}.spring.range"), "needs lo < hi"));
+                        }
+                        if !neutral.is_finite() {
+                            return Err(bad(format!("{p}.spring.neutral"), "not finite"));
+                        }
+                    }
+                    Some(JointSpring::Curve { moment }) => moment
+                        .validate()
+                        .map_err(|e| bad(format!("{p}.spring.moment.{e}"), "").strip())?,
+                    None => {}
+                }
+                (body_a, body_b, point, penalty_stiffness)
+            }
+            Joint::Spherical {
+                body_a,
+                body_b,
+                point,
+                penalty_stiffness,
+                ..
+            }
+            | Joint::Locked {
+                body_a,
+                body_b,
+                point,
+                penalty_stiffness,
+                ..
+            } => (body_a, body_b, point, penalty_stiffness),
+        };
+        if let Some(a) = body_a {
+            c.body(format!("{p}.body_a"), *a)?;
+            if a == body_b {
+                return Err(bad(
+                    format!("{p}.body_b"),
+                    "a joint needs two different bodies",
+                ));
+            }
+        }
+        c.body(format!("{p}.body_b"), *body_b)?;
+        finite_vec(&format!("{p}.point"), point)?;
+        if let Some(k) = k {
+            positive(&format!("{p}.penalty_stiffness"), *k)?;
+        }
+    }
+    for (l, load) in model.loads.iter().enumerate() {
+        let p = format!("loads[{l}]");
+        let curve = match load {
+            Load::Gravity {
+                acceleration,
+                start,
+            } => {
+                finite_vec(&format!("{p}.acceleration"), acceleration)?;
+                if !start.is_finite() {
+                    return Err(bad(format!("{p}.start"), "not finite"));
+                }
+                None
+            }
+            Load::NodeForce { node, force, curve } => {
+                c.node(format!("{p}.node"), *node)?;
+                finite_vec(&format!("{p}.force"), force)?;
+                curve.as_ref()
+            }
+            Load::BodyForce {
+                body,
+                force,
+                point,
+                curve,
+            } => {
+                c.body(format!("{p}.body"), *body)?;
+                finite_vec(&format!("{p}.force"), force)?;
+                if let Some(pt) = point {
+                    finite_vec(&format!("{p}.point"), pt)?;
+                }
+                curve.as_ref()
+            }
+            Load::BodyMoment {
+                body,
+                moment,
+                curve,
+            } => {
+                c.body(format!("{p}.body"), *body)?;
+                finite_vec(&format!("{p}.moment"), moment)?;
+                curve.as_ref()
+            }
+        };
+        if let Some(cv) = curve {
+            cv.validate()
+                .map_err(|e| bad(format!("{p}.curve.{e}"), "").strip())?;
+        }
+    }
+    let o = &model.outputs;
+    if let Some(dt) = o.interval {
+        positive("outputs.interval", dt)?;
+    }
+    for (k, &n) in o.nodes.iter().enumerate() {
+        c.node(format!("outputs.nodes[{k}]"), n)?;
+    }
+    for (k, &b) in o.bodies.iter().enumerate() {
+        c.body(format!("outputs.bodies[{k}]"), b)?;
+    }
+    for (k, &j) in o.joints.iter().enumerate() {
+        if j >= model.joints.len() {
+            return Err(bad(
+                format!("outputs.joints[{k}]"),
+                format!("joint {j} does not exist"),
+            ));
+        }
+    }
+    for (k, &e) in o.elements.iter().enumerate() {
+        if e >= model.elements.len() {
+            return Err(bad(
+                format!("outputs.elements[{k}]"),
+                format!("element {e} does not exist"),
+            ));
+        }
+    }
+    let ctl = &model.control;
+    non_negative("control.end_time", ctl.end_time)?;
+    if !(ctl.safety_factor > 0.0 && ctl.safety_factor <= 1.0) {
+        return Err(bad(
+            "control.safety_factor",
+            format!("{} is outside (0, 1]", ctl.safety_factor),
+        ));
+    }
+    for (name, v) in [
+        ("dt_max", ctl.dt_max),
+        ("dt_override", ctl.dt_override),
+        ("mass_scaling_dt", ctl.mass_scaling_dt),
+    ] {
+        if let Some(v) = v {
+            positive(&format!("control.{name}"), v)?;
+        }
+    }
+    if let Some(t) = ctl.energy_error_threshold {
+        positive("control.energy_error_threshold", t)?;
+    }
+    Ok(())
+}
+
+fn two_nodes(c: &Checker, p: &str, nodes: &[usize; 2]) -> Result<(), DeckError> {
+    c.node(format!("{p}.nodes[0]"), nodes[0])?;
+    c.node(format!("{p}.nodes[1]"), nodes[1])?;
+    if nodes[0] == nodes[1] {
+        return Err(bad(format!("{p}.nodes[1]"), "both ends are the same node"));
+    }
+    Ok(())
+}
+
+/// Turns `Invalid { path: "a.b: message", message: "" }` (built from a nested
+/// validator's "field: message" string) into `Invalid { path: "a.b", message }`.
+trait Strip {
+    fn strip(self) -> DeckError;
+}
+impl Strip for DeckError {
+    fn strip(self) -> DeckError {
+        match self {
+            DeckError::Invalid { path, message } if message.is_empty() => {
+                match path.split_once(": ") {
+                    Some((p, m)) => DeckError::Invalid {
+                        path: p.to_string(),
+                        message: m.to_string(),
+                    },
+                    None => DeckError::Invalid { path, message },
+                }
+            }
+            other => other,
+        }
+    }
+}

@@ -1,0 +1,5 @@
+//! Elements: one file each, tests beside them.
+
+pub mod hex8;
+pub mod muscle;
+pub mod spring;

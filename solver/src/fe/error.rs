@@ -1,0 +1,81 @@
+//! Typed errors: a bad deck (with the path of the offending value) and run failures
+//! (with the time, the element/node/body and the reason). Nothing here panics on
+//! user input; the binary turns these into messages.
+
+use thiserror::Error;
+
+/// A deck that cannot be read or does not describe a valid model.
+#[derive(Debug, Error)]
+pub enum DeckError {
+    #[error("{file}: {source}")]
+    Io {
+        file: String,
+        source: std::io::Error,
+    },
+    /// JSON syntax or shape error, with serde_json's line and column.
+    #[error("{file}:{line}:{column}: {message}")]
+    Json {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    /// A value that parses but makes no model; `path` is e.g. `elements[12].nodes[1]`.
+    #[error("{path}: {message}")]
+    Invalid { path: String, message: String },
+}
+
+impl DeckError {
+    pub(crate) fn invalid(path: impl Into<String>, message: impl Into<String>) -> DeckError {
+        DeckError::Invalid {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Why a run stopped.
+#[derive(Debug, Error)]
+pub enum SimError {
+    #[error("invalid model: {0}")]
+    Deck(#[from] DeckError),
+    #[error("t = {time:.6e} s: element {element}: inverted (J = {jacobian:.3e})")]
+    InvertedElement {
+        time: f64,
+        element: usize,
+        jacobian: f64,
+    },
+    #[error("t = {time:.6e} s: element {element}: {reason}")]
+    Element {
+        time: f64,
+        element: usize,
+        reason: String,
+    },
+    #[error("t = {time:.6e} s: {what} is not finite")]
+    NonFinite { time: f64, what: String },
+    /// The energy drift exceeded `control.energy_error_threshold`, or (threshold 1)
+    /// the velocity-jump energy exceeded the energy scale: a blow-up (energy.rs).
+    #[error(
+        "t = {time:.6e} s: energy-balance error {error:.3e} exceeds the threshold {threshold:.3e}"
+    )]
+    EnergyBalance {
+        time: f64,
+        error: f64,
+        threshold: f64,
+    },
+    #[error(
+        "nothing limits the time step (no deformable element, spring or joint): set control.dt_max"
+    )]
+    UnboundedTimeStep,
+    #[error("the time step {dt:.3e} s is not positive and finite")]
+    BadTimeStep { dt: f64 },
+    #[error("cannot advance to t = {to} s: the simulation is already at t = {time} s")]
+    TimeInPast { time: f64, to: f64 },
+    #[error("{what}: {index} does not exist")]
+    NoSuch { what: &'static str, index: usize },
+    #[error("writing {file}: {source}")]
+    Output {
+        file: String,
+        source: std::io::Error,
+    },
+}

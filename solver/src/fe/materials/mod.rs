@@ -1,0 +1,10 @@
+//! Constitutive laws for the solid elements (SPEC §6).
+//!
+//! Following the fenris separation, a material is its *parameters* (what a deck
+//! holds: density, E, ν) apart from its stress law P(F): the parameters are a
+//! plain serde struct, the law works on precomputed constants ([`neo_hookean::Lame`])
+//! so that the element loop does not recompute them per evaluation.
+
+pub mod neo_hookean;
+
+pub use neo_hookean::{Lame, MaterialError, NeoHookean};
