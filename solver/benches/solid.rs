@@ -22,7 +22,11 @@ use std::collections::BTreeMap;
 use std::time::Duration;
 
 fn bone() -> NeoHookean {
-    NeoHookean { density: 2000.0, young: 1.8e10, poisson: 0.3 }
+    NeoHookean {
+        density: 2000.0,
+        young: 1.8e10,
+        poisson: 0.3,
+    }
 }
 
 fn block_10k() -> (Vec<Vector3<f64>>, Vec<[usize; 8]>, [usize; 3]) {
@@ -32,24 +36,47 @@ fn block_10k() -> (Vec<Vector3<f64>>, Vec<[usize; 8]>, [usize; 3]) {
 }
 
 fn single_element(c: &mut Criterion) {
-    let reference: [Vector3<f64>; 8] = NATURAL_COORDINATES
-        .map(|n| Vector3::new(n[0] + 0.05 * n[1] * n[2], n[1] - 0.04 * n[0], n[2] + 0.03 * n[0] * n[1]) * 0.005);
+    let reference: [Vector3<f64>; 8] = NATURAL_COORDINATES.map(|n| {
+        Vector3::new(
+            n[0] + 0.05 * n[1] * n[2],
+            n[1] - 0.04 * n[0],
+            n[2] + 0.03 * n[0] * n[1],
+        ) * 0.005
+    });
     let hex = Hex8::new(&reference).expect("valid element");
     let f = Matrix3::new(1.01, 0.02, 0.0, -0.01, 0.99, 0.01, 0.0, 0.015, 1.005);
     let x = reference.map(|p| f * p + Vector3::new(0.0, 1e-5 * p.x, 0.0));
     let v = reference.map(|p| Vector3::new(0.1 * p.y, -0.2 * p.z, 0.05 * p.x));
     let (mat, hg) = (bone(), HourglassControl::default());
     let mut group = c.benchmark_group("solid");
-    group.measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_secs(1));
+    group
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1));
     group.throughput(Throughput::Elements(1));
     group.bench_function("hex8_compute", |b| {
-        b.iter(|| hex.compute(black_box(&x), black_box(&v), black_box(&mat), black_box(&hg)).expect("valid"))
+        b.iter(|| {
+            hex.compute(
+                black_box(&x),
+                black_box(&v),
+                black_box(&mat),
+                black_box(&hg),
+            )
+            .expect("valid")
+        })
     });
     // The same without hourglass control: the cost of the co-rotated hourglass
     // stiffness (polar decomposition, modes, moment projection) is the difference.
     let off = HourglassControl { coefficient: 0.0 };
     group.bench_function("hex8_compute_no_hourglass", |b| {
-        b.iter(|| hex.compute(black_box(&x), black_box(&v), black_box(&mat), black_box(&off)).expect("valid"))
+        b.iter(|| {
+            hex.compute(
+                black_box(&x),
+                black_box(&v),
+                black_box(&mat),
+                black_box(&off),
+            )
+            .expect("valid")
+        })
     });
     group.finish();
 }
@@ -58,8 +85,10 @@ fn element_loop(c: &mut Criterion) {
     let (nodes, elements, _) = block_10k();
     let mat = bone();
     let hg = HourglassControl::default();
-    let hexes: Vec<Hex8> =
-        elements.iter().map(|e| Hex8::new(&mesh::element_nodes(&nodes, e)).expect("valid")).collect();
+    let hexes: Vec<Hex8> = elements
+        .iter()
+        .map(|e| Hex8::new(&mesh::element_nodes(&nodes, e)).expect("valid"))
+        .collect();
     let mut mass = vec![0.0; nodes.len()];
     for (e, h) in elements.iter().zip(&hexes) {
         for (k, m) in h.lumped_masses(mat.density).iter().enumerate() {
@@ -67,18 +96,31 @@ fn element_loop(c: &mut Criterion) {
         }
     }
     // A small non-uniform deformation so that every branch does real work.
-    let mut x: Vec<Vector3<f64>> = nodes.iter().map(|p| p + Vector3::new(1e-5 * p.y, 1e-5 * p.x * p.x, 0.0)).collect();
+    let mut x: Vec<Vector3<f64>> = nodes
+        .iter()
+        .map(|p| p + Vector3::new(1e-5 * p.y, 1e-5 * p.x * p.x, 0.0))
+        .collect();
     let mut v = vec![Vector3::new(0.0, 1e-3, 0.0); nodes.len()];
     let mut force = vec![Vector3::zeros(); nodes.len()];
     let mut group = c.benchmark_group("solid");
-    group.sample_size(20).measurement_time(Duration::from_secs(5)).warm_up_time(Duration::from_secs(1));
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(5))
+        .warm_up_time(Duration::from_secs(1));
     group.throughput(Throughput::Elements(elements.len() as u64));
     group.bench_function("element_loop_10k", |b| {
         b.iter(|| {
             force.iter_mut().for_each(|f| *f = Vector3::zeros());
             let mut dt = f64::INFINITY;
             for (e, h) in elements.iter().zip(&hexes) {
-                let r = h.compute(&mesh::element_nodes(&x, e), &mesh::element_nodes(&v, e), &mat, &hg).expect("valid");
+                let r = h
+                    .compute(
+                        &mesh::element_nodes(&x, e),
+                        &mesh::element_nodes(&v, e),
+                        &mat,
+                        &hg,
+                    )
+                    .expect("valid");
                 dt = dt.min(r.critical_dt);
                 for (k, &n) in e.iter().enumerate() {
                     force[n] += r.forces[k];
@@ -101,7 +143,12 @@ fn engine_step(c: &mut Criterion) {
     let mut materials = BTreeMap::new();
     materials.insert(
         "bone".to_string(),
-        Material::NeoHookean { density: m.density, young: m.young, poisson: m.poisson, hourglass: None },
+        Material::NeoHookean {
+            density: m.density,
+            young: m.young,
+            poisson: m.poisson,
+            hourglass: None,
+        },
     );
     let fixed: Vec<usize> = (0..nodes.len()).filter(|&i| nodes[i].x == 0.0).collect();
     let tip = mesh::node_index(div, div[0], div[1] / 2, div[2] / 2);
@@ -109,7 +156,14 @@ fn engine_step(c: &mut Criterion) {
         title: "bench: 10 000 hex8".into(),
         nodes: nodes.iter().map(|p| Node::at(p.x, p.y, p.z)).collect(),
         materials,
-        elements: elements.iter().map(|e| Element::Hex8 { nodes: *e, material: "bone".into(), part: None }).collect(),
+        elements: elements
+            .iter()
+            .map(|e| Element::Hex8 {
+                nodes: *e,
+                material: "bone".into(),
+                part: None,
+            })
+            .collect(),
         rigid_bodies: vec![RigidBody {
             name: "clamp".into(),
             nodes: fixed,
@@ -122,14 +176,23 @@ fn engine_step(c: &mut Criterion) {
             curve: Some(Curve::Constant { value: 1.0 }),
         }],
         // No energy-balance abort: its relative error is noise in the first steps.
-        control: Control { end_time: 1.0, energy_error_threshold: None, ..Control::default() },
+        control: Control {
+            end_time: 1.0,
+            energy_error_threshold: None,
+            ..Control::default()
+        },
         ..Model::default()
     };
     let mut sim = Simulation::new(&model).expect("valid model");
     let mut group = c.benchmark_group("solid");
-    group.sample_size(20).measurement_time(Duration::from_secs(5)).warm_up_time(Duration::from_secs(1));
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(5))
+        .warm_up_time(Duration::from_secs(1));
     group.throughput(Throughput::Elements(elements.len() as u64));
-    group.bench_function("engine_step_10k", |b| b.iter(|| sim.step().expect("stable step")));
+    group.bench_function("engine_step_10k", |b| {
+        b.iter(|| sim.step().expect("stable step"))
+    });
     group.finish();
 }
 

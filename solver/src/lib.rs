@@ -6,3 +6,5 @@
 
 pub mod arm;
 pub mod fe;
+pub mod report;
+pub mod scenario;

@@ -55,18 +55,38 @@ fn model_from(
         title: "solid element test".into(),
         nodes: nodes.iter().map(|p| Node::at(p.x, p.y, p.z)).collect(),
         materials,
-        elements: elements.iter().map(|e| Element::Hex8 { nodes: *e, material: "solid".into(), part: None }).collect(),
-        rigid_bodies: vec![RigidBody { name: "clamp".into(), nodes: clamped, motion, ..RigidBody::default() }],
+        elements: elements
+            .iter()
+            .map(|e| Element::Hex8 {
+                nodes: *e,
+                material: "solid".into(),
+                part: None,
+            })
+            .collect(),
+        rigid_bodies: vec![RigidBody {
+            name: "clamp".into(),
+            nodes: clamped,
+            motion,
+            ..RigidBody::default()
+        }],
         // The engine's own energy check is on (its default); each test also checks
         // the balance itself, more tightly, once the energies are established.
-        control: Control { end_time: 1.0, ..Control::default() },
+        control: Control {
+            end_time: 1.0,
+            ..Control::default()
+        },
         ..Model::default()
     }
 }
 
 /// Nodal forces of a uniform traction `t` (per reference area) on the face
 /// i = nx of a block: bilinear tributary areas (corners ¼, edges ½, inside 1 of a cell).
-fn face_loads(divisions: [usize; 3], size: Vector3<f64>, traction: Vector3<f64>, curve: &Curve) -> Vec<Load> {
+fn face_loads(
+    divisions: [usize; 3],
+    size: Vector3<f64>,
+    traction: Vector3<f64>,
+    curve: &Curve,
+) -> Vec<Load> {
     let [nx, ny, nz] = divisions;
     let cell = size.y / ny as f64 * size.z / nz as f64;
     let w = |i: usize, n: usize| if i == 0 || i == n { 0.5 } else { 1.0 };
@@ -87,8 +107,10 @@ fn face_loads(divisions: [usize; 3], size: Vector3<f64>, traction: Vector3<f64>,
 /// optionally dropping back to 0 at `t_release`.
 fn smooth_ramp(t_ramp: f64, t_release: Option<f64>) -> Curve {
     let n = 64;
-    let mut points: Vec<[f64; 2]> =
-        (0..=n).map(|i| i as f64 / n as f64).map(|s| [s * t_ramp, 0.5 * (1.0 - (PI * s).cos())]).collect();
+    let mut points: Vec<[f64; 2]> = (0..=n)
+        .map(|i| i as f64 / n as f64)
+        .map(|s| [s * t_ramp, 0.5 * (1.0 - (PI * s).cos())])
+        .collect();
     if let Some(t) = t_release {
         points.push([t, 1.0]);
         points.push([t * (1.0 + 1e-9), 0.0]);
@@ -109,11 +131,19 @@ fn crossings(times: &[f64], series: &[f64], level: f64) -> Vec<f64> {
 }
 
 fn bone() -> NeoHookean {
-    NeoHookean { density: 2000.0, young: 1.8e10, poisson: 0.3 }
+    NeoHookean {
+        density: 2000.0,
+        young: 1.8e10,
+        poisson: 0.3,
+    }
 }
 
 /// Deformation gradient of every element at the current engine state.
-fn element_gradients(sim: &Simulation, nodes: &[Vector3<f64>], elements: &[[usize; 8]]) -> Vec<Matrix3<f64>> {
+fn element_gradients(
+    sim: &Simulation,
+    nodes: &[Vector3<f64>],
+    elements: &[[usize; 8]],
+) -> Vec<Matrix3<f64>> {
     elements
         .iter()
         .map(|e| {
@@ -144,7 +174,12 @@ fn cantilever(divisions: [usize; 3], safety_factor: f64) -> (f64, f64, f64) {
     let (mut model, _nodes, _) = block_model(size, divisions, &mat, |p| p.x == 0.0, Motion::Fixed);
     model.control.safety_factor = safety_factor;
     let curve = smooth_ramp(3.0 * period, Some(4.0 * period));
-    model.loads = face_loads(divisions, size, Vector3::new(0.0, -load / (h * h), 0.0), &curve);
+    model.loads = face_loads(
+        divisions,
+        size,
+        Vector3::new(0.0, -load / (h * h), 0.0),
+        &curve,
+    );
     let tip: Vec<usize> = (0..=divisions[2])
         .flat_map(|k| (0..=divisions[1]).map(move |j| (j, k)))
         .map(|(j, k)| mesh::node_index(divisions, divisions[0], j, k))
@@ -155,8 +190,12 @@ fn cantilever(divisions: [usize; 3], safety_factor: f64) -> (f64, f64, f64) {
     let mut worst_balance: f64 = 0.0;
     while sim.time() < 7.5 * period {
         sim.step().expect("stable run");
-        let d: f64 =
-            tip.iter().zip(&y0).map(|(&n, y)| sim.node_position(n).unwrap().y - y).sum::<f64>() / tip.len() as f64;
+        let d: f64 = tip
+            .iter()
+            .zip(&y0)
+            .map(|(&n, y)| sim.node_position(n).unwrap().y - y)
+            .sum::<f64>()
+            / tip.len() as f64;
         times.push(sim.time());
         tip_y.push(-d);
         if sim.time() > period {
@@ -174,7 +213,10 @@ fn cantilever(divisions: [usize; 3], safety_factor: f64) -> (f64, f64, f64) {
     }
     let delta = integral / span;
     // Free vibration about 0 after the release at 4T: zero crossings are half periods.
-    let start = times.iter().position(|&t| t > 4.0 * period + 0.1 * period).unwrap();
+    let start = times
+        .iter()
+        .position(|&t| t > 4.0 * period + 0.1 * period)
+        .unwrap();
     let zeros = crossings(&times[start..], &tip_y[start..], 0.0);
     assert!(zeros.len() >= 7, "{} zero crossings", zeros.len());
     let half = (zeros[6] - zeros[0]) / 6.0;
@@ -231,22 +273,38 @@ fn bar_longitudinal_wave_speed() {
     // crosses its mean F L/(EA) at t = L/c, 3L/c, 5L/c, … Independent value:
     // c = sqrt(E/ρ) = 3000 m/s; measured c = 2L / (t₃ − t₁), first axial
     // frequency c/(4L).
-    let mat = NeoHookean { density: 2000.0, young: 1.8e10, poisson: 0.0 };
+    let mat = NeoHookean {
+        density: 2000.0,
+        young: 1.8e10,
+        poisson: 0.0,
+    };
     let c = (mat.young / mat.density).sqrt();
     let (length, h) = (0.5, 0.0125);
     let divisions = [40, 1, 1];
     let size = Vector3::new(length, h, h);
     let (mut model, _, _) = block_model(size, divisions, &mat, |p| p.x == 0.0, Motion::Fixed);
     let force = 1e-5 * mat.young * h * h; // static strain 1e-5
-    model.loads = face_loads(divisions, size, Vector3::new(force / (h * h), 0.0, 0.0), &Curve::Constant { value: 1.0 });
-    let tip: Vec<usize> = (0..=1).flat_map(|k| (0..=1).map(move |j| mesh::node_index(divisions, 40, j, k))).collect();
+    model.loads = face_loads(
+        divisions,
+        size,
+        Vector3::new(force / (h * h), 0.0, 0.0),
+        &Curve::Constant { value: 1.0 },
+    );
+    let tip: Vec<usize> = (0..=1)
+        .flat_map(|k| (0..=1).map(move |j| mesh::node_index(divisions, 40, j, k)))
+        .collect();
     let mut sim = Simulation::new(&model).expect("valid model");
     let (mut times, mut u) = (vec![0.0], vec![0.0]);
     let mut worst_balance: f64 = 0.0;
     while sim.time() < 4.5 * length / c {
         sim.step().expect("stable run");
         times.push(sim.time());
-        u.push(tip.iter().map(|&n| sim.node_position(n).unwrap().x - length).sum::<f64>() / 4.0);
+        u.push(
+            tip.iter()
+                .map(|&n| sim.node_position(n).unwrap().x - length)
+                .sum::<f64>()
+                / 4.0,
+        );
         if sim.time() > 0.5 * length / c {
             worst_balance = worst_balance.max(sim.energies().balance_error);
         }
@@ -264,8 +322,16 @@ fn bar_longitudinal_wave_speed() {
         c / (4.0 * length),
         sim.steps()
     );
-    assert!(error.abs() < 0.01, "wave speed error {:.3} %", 100.0 * error);
-    assert!((t[0] * c / length - 1.0).abs() < 0.02, "first crossing at {} L/c", t[0] * c / length);
+    assert!(
+        error.abs() < 0.01,
+        "wave speed error {:.3} %",
+        100.0 * error
+    );
+    assert!(
+        (t[0] * c / length - 1.0).abs() < 0.02,
+        "first crossing at {} L/c",
+        t[0] * c / length
+    );
     assert!(worst_balance < 0.01, "energy balance error {worst_balance}");
 }
 
@@ -278,7 +344,11 @@ fn patch_test_distorted_block_uniform_stretch() {
     // compatible with the uniform state, which is then the exact static solution).
     // Ramped quasi-statically over ~200 axial periods; then every element must
     // have F = diag(1.2, 1, 1) (dynamic residual ~ (T/T_ramp)² ≈ 1e-5).
-    let mat = NeoHookean { density: 1100.0, young: 2.0e5, poisson: 0.0 };
+    let mat = NeoHookean {
+        density: 1100.0,
+        young: 2.0e5,
+        poisson: 0.0,
+    };
     let n = 3;
     let side = 0.03;
     let size = Vector3::new(side, side, side);
@@ -309,7 +379,12 @@ fn patch_test_distorted_block_uniform_stretch() {
     let p11 = mu * (stretch - 1.0 / stretch);
     let period = 4.0 * side / (mat.young / mat.density).sqrt();
     let ramp = 200.0 * period;
-    model.loads = face_loads([n, n, n], size, Vector3::new(p11, 0.0, 0.0), &smooth_ramp(ramp, None));
+    model.loads = face_loads(
+        [n, n, n],
+        size,
+        Vector3::new(p11, 0.0, 0.0),
+        &smooth_ramp(ramp, None),
+    );
     let mut sim = Simulation::new(&model).expect("valid model");
     let mut worst_balance: f64 = 0.0;
     while sim.time() < ramp + 2.0 * period {
@@ -319,8 +394,10 @@ fn patch_test_distorted_block_uniform_stretch() {
         }
     }
     let expected = Matrix3::from_diagonal(&Vector3::new(stretch, 1.0, 1.0));
-    let worst =
-        element_gradients(&sim, &nodes, &elements).iter().map(|f| (f - expected).abs().max()).fold(0.0, f64::max);
+    let worst = element_gradients(&sim, &nodes, &elements)
+        .iter()
+        .map(|f| (f - expected).abs().max())
+        .fold(0.0, f64::max);
     eprintln!("patch test: max |F − diag(1.2,1,1)| = {worst:.2e} over {} elements, {} steps, energy balance error {worst_balance:.2e}", elements.len(), sim.steps());
     assert!(worst < 1e-3, "non-uniform deformation: {worst}");
     assert!(worst_balance < 0.01, "energy balance error {worst_balance}");
@@ -333,21 +410,28 @@ fn large_rotation_is_strain_free() {
     // its first bending mode (quasi-static): the bar turns with it, and every
     // element's stretch U (F = R U) stays the identity (independent value) up to
     // the small inertial strains of the slow turn, while R is the 60° rotation.
-    let mat = NeoHookean { density: 1100.0, young: 2.0e5, poisson: 0.3 };
+    let mat = NeoHookean {
+        density: 1100.0,
+        young: 2.0e5,
+        poisson: 0.3,
+    };
     let (length, h): (f64, f64) = (0.04, 0.01);
     let size = Vector3::new(length, h, h);
-    let omega1 = 1.875f64.powi(2) * (mat.young * h.powi(4) / 12.0 / (mat.density * h * h * length.powi(4))).sqrt();
+    let omega1 = 1.875f64.powi(2)
+        * (mat.young * h.powi(4) / 12.0 / (mat.density * h * h * length.powi(4))).sqrt();
     let t_turn = 60.0 * 2.0 * PI / omega1;
     let angle = 60f64.to_radians();
     let n = 32;
-    let table: Vec<[f64; 2]> =
-        (0..=n).map(|i| i as f64 / n as f64).map(|s| [s * t_turn, angle * 0.5 * (1.0 - (PI * s).cos())]).collect();
+    let table: Vec<[f64; 2]> = (0..=n)
+        .map(|i| i as f64 / n as f64)
+        .map(|s| [s * t_turn, angle * 0.5 * (1.0 - (PI * s).cos())])
+        .collect();
     let motion = Motion::PrescribedRotation {
         point: Vector3::zeros(),
         axis: Vector3::new(0.0, 0.0, 1.0),
         angle: Curve::table(table),
     };
-    let (mut model, nodes, elements) = block_model(size, [4, 1, 1], &mat, |p| p.x == 0.0, motion);
+    let (model, nodes, elements) = block_model(size, [4, 1, 1], &mat, |p| p.x == 0.0, motion);
     // One element through the thickness, ν = 0.3: stable only below 0.81 l/c, which
     // the engine's element bound respects at its default safety factor.
     let mut sim = Simulation::new(&model).expect("valid model");
@@ -384,7 +468,10 @@ fn json_deck_single_cube_uniaxial_stretch() {
     // Piola traction P₁₁ = μ(s − 1/s) of a 10 % stretch, ramped as (1 − cos)/2 over
     // 100 axial periods. Independent value: the exact static state F = diag(1.1, 1, 1),
     // J = 1.1; the deck path (material by name, hourglass field) is exercised.
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/decks/solid_single_cube.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/decks/solid_single_cube.json"
+    );
     let mut sim = Simulation::from_deck(path).expect("valid deck");
     let nodes: Vec<Vector3<f64>> = sim.model().nodes.iter().map(|n| n.position).collect();
     let elements = vec![[0, 1, 2, 3, 4, 5, 6, 7]];

@@ -13,7 +13,9 @@
 use std::f64::consts::PI;
 
 use nalgebra::{Matrix3, Vector3};
-use solver::fe::elements::hex8::{jacobian, shape_derivatives, Hex8, HourglassControl, NATURAL_COORDINATES};
+use solver::fe::elements::hex8::{
+    jacobian, shape_derivatives, Hex8, HourglassControl, NATURAL_COORDINATES,
+};
 use solver::fe::materials::NeoHookean;
 use solver::fe::mesh;
 
@@ -41,11 +43,21 @@ fn gauss_data(x: &[Vector3<f64>; 8]) -> ([[Vector3<f64>; 8]; 8], [f64; 8]) {
 /// Returns (tip deflection error, first frequency error) of a 1 × 0.1 × 0.1
 /// cantilever with `divisions`, tip load for δ_EB = L/1000.
 fn cantilever(divisions: [usize; 3], variant: Variant) -> (f64, f64) {
-    let mat = NeoHookean { density: 1000.0, young: 1.0e6, poisson: 0.3 };
+    let mat = NeoHookean {
+        density: 1000.0,
+        young: 1.0e6,
+        poisson: 0.3,
+    };
     let (length, h) = (1.0f64, 0.1f64);
     let (nodes, elements) = mesh::block(Vector3::zeros(), Vector3::new(length, h, h), divisions);
-    let hexes: Vec<Hex8> = elements.iter().map(|e| Hex8::new(&mesh::element_nodes(&nodes, e)).unwrap()).collect();
-    let gauss: Vec<_> = elements.iter().map(|e| gauss_data(&mesh::element_nodes(&nodes, e))).collect();
+    let hexes: Vec<Hex8> = elements
+        .iter()
+        .map(|e| Hex8::new(&mesh::element_nodes(&nodes, e)).unwrap())
+        .collect();
+    let gauss: Vec<_> = elements
+        .iter()
+        .map(|e| gauss_data(&mesh::element_nodes(&nodes, e)))
+        .collect();
     let n = nodes.len();
     let mut mass = vec![0.0; n];
     for (e, hex) in elements.iter().zip(&hexes) {
@@ -66,7 +78,8 @@ fn cantilever(divisions: [usize; 3], variant: Variant) -> (f64, f64) {
     let w = |i: usize, m: usize| if i == 0 || i == m { 0.5 } else { 1.0 };
     for k in 0..=nz {
         for j in 0..=ny {
-            f_ext[mesh::node_index(divisions, nx, j, k)].y = -load * w(j, ny) * w(k, nz) / (ny * nz) as f64;
+            f_ext[mesh::node_index(divisions, nx, j, k)].y =
+                -load * w(j, ny) * w(k, nz) / (ny * nz) as f64;
         }
     }
     let omega_eb = 1.875f64.powi(2) * (ei / (mat.density * h * h * length.powi(4))).sqrt();
@@ -77,7 +90,10 @@ fn cantilever(divisions: [usize; 3], variant: Variant) -> (f64, f64) {
     let mut delta = 0.0;
     // Phase 1: dynamic relaxation (mass-proportional damping 2ω₁) under the load;
     // phase 2: free, undamped vibration after removing it.
-    for (damping, load_factor, duration) in [(2.0 * omega_eb, 1.0, 6.0 * period), (0.0, 0.0, 4.0 * period)] {
+    for (damping, load_factor, duration) in [
+        (2.0 * omega_eb, 1.0, 6.0 * period),
+        (0.0, 0.0, 4.0 * period),
+    ] {
         let mut t = 0.0;
         tip_history.clear();
         while t < duration {
@@ -91,7 +107,12 @@ fn cantilever(divisions: [usize; 3], variant: Variant) -> (f64, f64) {
                     Variant::FullIntegration => 0.0,
                 };
                 let r = hex
-                    .compute(&xe, &mesh::element_nodes(&v, e), &mat, &HourglassControl { coefficient })
+                    .compute(
+                        &xe,
+                        &mesh::element_nodes(&v, e),
+                        &mat,
+                        &HourglassControl { coefficient },
+                    )
                     .expect("stable");
                 dt = dt.min(r.critical_dt);
                 let forces = match variant {
@@ -161,6 +182,9 @@ fn integration_choice_table() {
         if divisions[1] <= 2 {
             assert!(full.0 < -0.1, "{divisions:?}: full integration {full:?}");
         }
-        assert!(chosen.0.abs() < 0.01 && chosen.1.abs() < 0.01, "{divisions:?}: chosen {chosen:?}");
+        assert!(
+            chosen.0.abs() < 0.01 && chosen.1.abs() < 0.01,
+            "{divisions:?}: chosen {chosen:?}"
+        );
     }
 }

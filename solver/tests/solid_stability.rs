@@ -14,9 +14,18 @@ fn stable_step(divisions: [usize; 3], mat: &NeoHookean, hg: &HourglassControl) -
     stable_step_of(divisions, mat, hg, false)
 }
 
-fn stable_step_of(divisions: [usize; 3], mat: &NeoHookean, hg: &HourglassControl, distort: bool) -> (f64, f64, f64) {
+fn stable_step_of(
+    divisions: [usize; 3],
+    mat: &NeoHookean,
+    hg: &HourglassControl,
+    distort: bool,
+) -> (f64, f64, f64) {
     let h = 0.1;
-    let size = Vector3::new(divisions[0] as f64, divisions[1] as f64, divisions[2] as f64) * h;
+    let size = Vector3::new(
+        divisions[0] as f64,
+        divisions[1] as f64,
+        divisions[2] as f64,
+    ) * h;
     let (mut nodes, elements) = mesh::block(Vector3::zeros(), size, divisions);
     if distort {
         // Interior nodes moved by up to 0.15 h, a fixed pseudo-random pattern.
@@ -25,14 +34,18 @@ fn stable_step_of(divisions: [usize; 3], mat: &NeoHookean, hg: &HourglassControl
             for j in 1..ny {
                 for i in 1..nx {
                     let t = (i * 7 + j * 13 + k * 29) as f64;
-                    let shift = Vector3::new((1.3 * t).sin(), (2.1 * t).cos(), (0.7 * t).sin()) * 0.15 * h;
+                    let shift =
+                        Vector3::new((1.3 * t).sin(), (2.1 * t).cos(), (0.7 * t).sin()) * 0.15 * h;
                     nodes[mesh::node_index(divisions, i, j, k)] += shift;
                 }
             }
         }
     }
     let n = nodes.len();
-    let hexes: Vec<Hex8> = elements.iter().map(|e| Hex8::new(&mesh::element_nodes(&nodes, e)).unwrap()).collect();
+    let hexes: Vec<Hex8> = elements
+        .iter()
+        .map(|e| Hex8::new(&mesh::element_nodes(&nodes, e)).unwrap())
+        .collect();
     let mut mass = vec![0.0; n];
     for (e, hex) in elements.iter().zip(&hexes) {
         for (k, m) in hex.lumped_masses(mat.density).iter().enumerate() {
@@ -59,18 +72,28 @@ fn stable_step_of(divisions: [usize; 3], mat: &NeoHookean, hg: &HourglassControl
             for i in 0..24 {
                 let row = 3 * e[i / 3] + i % 3;
                 // M^(-1/2) K M^(-1/2): same eigenvalues as M⁻¹K, symmetric.
-                a[(row, col)] +=
-                    (fp[i / 3][i % 3] - fm[i / 3][i % 3]) / (2.0 * eps) / (mass[e[i / 3]] * mass[e[j / 3]]).sqrt();
+                a[(row, col)] += (fp[i / 3][i % 3] - fm[i / 3][i % 3])
+                    / (2.0 * eps)
+                    / (mass[e[i / 3]] * mass[e[j / 3]]).sqrt();
             }
         }
     }
     let a = (&a + a.transpose()) * 0.5;
-    let omega_max = a.symmetric_eigenvalues().iter().cloned().fold(0.0, f64::max).sqrt();
+    let omega_max = a
+        .symmetric_eigenvalues()
+        .iter()
+        .cloned()
+        .fold(0.0, f64::max)
+        .sqrt();
     (2.0 / omega_max, element_dt, element_bound)
 }
 
 fn material(poisson: f64) -> NeoHookean {
-    NeoHookean { density: 1000.0, young: 1.0e6, poisson }
+    NeoHookean {
+        density: 1000.0,
+        young: 1.0e6,
+        poisson,
+    }
 }
 
 #[test]
@@ -83,10 +106,20 @@ fn single_element_is_limited_by_its_dilatation_mode() {
         let mat = material(nu);
         let (lambda, mu) = mat.lame();
         let (exact, element_dt, bound) = stable_step([1, 1, 1], &mat, &HourglassControl::default());
-        assert!((bound / exact - 1.0).abs() < 1e-3, "bound {bound} vs exact {exact}");
+        assert!(
+            (bound / exact - 1.0).abs() < 1e-3,
+            "bound {bound} vs exact {exact}"
+        );
         let expected = ((lambda + 2.0 * mu) / (3.0 * lambda + 2.0 * mu)).sqrt();
-        eprintln!("single element ν = {nu}: 2/ω_max = {:.4} l/c (closed form {expected:.4})", exact / element_dt);
-        assert!((exact / element_dt - expected).abs() < 1e-3, "ν = {nu}: {} vs {expected}", exact / element_dt);
+        eprintln!(
+            "single element ν = {nu}: 2/ω_max = {:.4} l/c (closed form {expected:.4})",
+            exact / element_dt
+        );
+        assert!(
+            (exact / element_dt - expected).abs() < 1e-3,
+            "ν = {nu}: {} vs {expected}",
+            exact / element_dt
+        );
     }
 }
 
@@ -107,11 +140,22 @@ fn hourglass_stiffness_does_not_lower_the_stable_step() {
             with / element_dt,
             without / element_dt
         );
-        assert!(with >= 0.99 * without, "{divisions:?}: hourglass lowers the step to {with} from {without}");
+        assert!(
+            with >= 0.99 * without,
+            "{divisions:?}: hourglass lowers the step to {with} from {without}"
+        );
         if divisions[1] >= 2 {
-            assert!(with >= 0.9 * element_dt, "{divisions:?}: {} l/c", with / element_dt);
+            assert!(
+                with >= 0.9 * element_dt,
+                "{divisions:?}: {} l/c",
+                with / element_dt
+            );
         } else {
-            assert!(with > 0.75 * element_dt && with < 0.9 * element_dt, "{divisions:?}: {} l/c", with / element_dt);
+            assert!(
+                with > 0.75 * element_dt && with < 0.9 * element_dt,
+                "{divisions:?}: {} l/c",
+                with / element_dt
+            );
         }
     }
 }
@@ -122,20 +166,28 @@ fn the_bound_is_below_the_true_limit() {
     // tried, including those where critical_dt (l/c) is above it.
     for nu in [0.0, 0.3, 0.45, 0.49] {
         for divisions in [[1, 1, 1], [3, 3, 3], [6, 2, 2], [8, 1, 1]] {
-            let (exact, element_dt, bound) = stable_step(divisions, &material(nu), &HourglassControl::default());
+            let (exact, element_dt, bound) =
+                stable_step(divisions, &material(nu), &HourglassControl::default());
             eprintln!(
                 "{divisions:?}, ν = {nu}: 2/ω_max = {:.3} l/c, critical_dt_bound = {:.3} l/c",
                 exact / element_dt,
                 bound / element_dt
             );
-            assert!(bound <= exact * (1.0 + 1e-9), "{divisions:?} ν = {nu}: bound {bound} > exact {exact}");
+            assert!(
+                bound <= exact * (1.0 + 1e-9),
+                "{divisions:?} ν = {nu}: bound {bound} > exact {exact}"
+            );
         }
-        let (exact, element_dt, bound) = stable_step_of([4, 4, 4], &material(nu), &HourglassControl::default(), true);
+        let (exact, element_dt, bound) =
+            stable_step_of([4, 4, 4], &material(nu), &HourglassControl::default(), true);
         eprintln!(
             "distorted [4, 4, 4], ν = {nu}: 2/ω_max = {:.3} l/c, critical_dt_bound = {:.3} l/c",
             exact / element_dt,
             bound / element_dt
         );
-        assert!(bound <= exact * (1.0 + 1e-9), "distorted ν = {nu}: bound {bound} > exact {exact}");
+        assert!(
+            bound <= exact * (1.0 + 1e-9),
+            "distorted ν = {nu}: bound {bound} > exact {exact}"
+        );
     }
 }

@@ -23,6 +23,7 @@
 //! ```
 
 mod data;
+pub mod fe_model;
 mod model;
 
 pub use data::{

@@ -36,7 +36,6 @@ use crate::fe::rigid::{Body, Wrench};
 
 type V3 = Vector3<f64>;
 
-
 /// Steps during which the energy drift is reported but does not stop the run.
 ///
 /// A load that starts from zero energy (a ramp, gravity switched on) makes the
@@ -1211,7 +1210,8 @@ impl Simulation {
             // Drift beyond the threshold, or a velocity-jump energy beyond the whole
             // energy scale (stable steps keep it below (2·safety)²/4 < 1): see energy.rs.
             let judged = self.steps > ENERGY_DRIFT_GRACE_STEPS;
-            if !(e.drift.is_finite() && e.step_jump.is_finite()) || (judged && e.drift > threshold) {
+            if !(e.drift.is_finite() && e.step_jump.is_finite()) || (judged && e.drift > threshold)
+            {
                 return Err(SimError::EnergyBalance {
                     time: e.time,
                     error: e.drift,

@@ -19,7 +19,11 @@ pub fn node_index(divisions: [usize; 3], i: usize, j: usize, k: usize) -> usize 
 /// A structured block of `divisions[0] × divisions[1] × divisions[2]` hexahedra
 /// filling the box [origin, origin + size]. Returns (node positions, element
 /// connectivity). A division of 0 gives no elements.
-pub fn block(origin: Vector3<f64>, size: Vector3<f64>, divisions: [usize; 3]) -> (Vec<Vector3<f64>>, Vec<[usize; 8]>) {
+pub fn block(
+    origin: Vector3<f64>,
+    size: Vector3<f64>,
+    divisions: [usize; 3],
+) -> (Vec<Vector3<f64>>, Vec<[usize; 8]>) {
     let [nx, ny, nz] = divisions;
     let mut nodes = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
     // A division of zero has one layer of nodes and no elements; avoid 0/0.
@@ -36,7 +40,8 @@ pub fn block(origin: Vector3<f64>, size: Vector3<f64>, divisions: [usize; 3]) ->
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
-                let n = |di: usize, dj: usize, dk: usize| node_index(divisions, i + di, j + dj, k + dk);
+                let n =
+                    |di: usize, dj: usize, dk: usize| node_index(divisions, i + di, j + dj, k + dk);
                 elements.push([
                     n(0, 0, 0),
                     n(1, 0, 0),
@@ -65,7 +70,11 @@ mod tests {
 
     #[test]
     fn counts_numbering_and_positions() {
-        let (nodes, elements) = block(Vector3::new(1.0, 2.0, 3.0), Vector3::new(2.0, 3.0, 4.0), [2, 3, 4]);
+        let (nodes, elements) = block(
+            Vector3::new(1.0, 2.0, 3.0),
+            Vector3::new(2.0, 3.0, 4.0),
+            [2, 3, 4],
+        );
         assert_eq!(nodes.len(), 3 * 4 * 5);
         assert_eq!(elements.len(), 2 * 3 * 4);
         // node (i, j, k) = (1, 2, 3): index 1 + 3·(2 + 4·3) = 43 at origin + (1, 2, 3)
@@ -79,8 +88,14 @@ mod tests {
     fn every_element_is_valid_and_volumes_add_up() {
         let size = Vector3::new(1.0, 0.2, 0.3);
         let (nodes, elements) = block(Vector3::zeros(), size, [5, 2, 3]);
-        let total: f64 =
-            elements.iter().map(|e| Hex8::new(&element_nodes(&nodes, e)).expect("valid element").volume()).sum();
+        let total: f64 = elements
+            .iter()
+            .map(|e| {
+                Hex8::new(&element_nodes(&nodes, e))
+                    .expect("valid element")
+                    .volume()
+            })
+            .sum();
         assert!((total - size.x * size.y * size.z).abs() < 1e-12);
     }
 

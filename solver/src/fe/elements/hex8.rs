@@ -46,11 +46,26 @@ pub const NATURAL_COORDINATES: [[f64; 3]; 8] = [
 ];
 
 /// The six faces, each counter-clockwise seen from outside.
-pub const FACES: [[usize; 4]; 6] = [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]];
+pub const FACES: [[usize; 4]; 6] = [
+    [0, 3, 2, 1],
+    [4, 5, 6, 7],
+    [0, 1, 5, 4],
+    [1, 2, 6, 5],
+    [2, 3, 7, 6],
+    [3, 0, 4, 7],
+];
 
 /// For each corner, its neighbours along ξ, η, ζ (for the corner Jacobians).
-const CORNER_NEIGHBOURS: [[usize; 3]; 8] =
-    [[1, 3, 4], [0, 2, 5], [3, 1, 6], [2, 0, 7], [5, 7, 0], [4, 6, 1], [7, 5, 2], [6, 4, 3]];
+const CORNER_NEIGHBOURS: [[usize; 3]; 8] = [
+    [1, 3, 4],
+    [0, 2, 5],
+    [3, 1, 6],
+    [2, 0, 7],
+    [5, 7, 0],
+    [4, 6, 1],
+    [7, 5, 2],
+    [6, 4, 3],
+];
 
 /// The hourglass base vectors h_α at the nodes: ηζ, ζξ, ξη, ξηζ.
 const HOURGLASS_BASE: [[f64; 8]; 4] = {
@@ -129,7 +144,9 @@ impl HourglassControl {
         if self.coefficient.is_finite() && self.coefficient >= 0.0 {
             Ok(())
         } else {
-            Err(Hex8Error::InvalidHourglassCoefficient { value: self.coefficient })
+            Err(Hex8Error::InvalidHourglassCoefficient {
+                value: self.coefficient,
+            })
         }
     }
 }
@@ -140,7 +157,9 @@ pub enum Hex8Error {
     /// The reference geometry has zero, negative or non-finite Jacobian somewhere
     /// (collapsed, tangled or wrongly ordered nodes). `jacobian` is the smallest
     /// corner Jacobian determinant relative to the mean one (1 for a cube).
-    #[error("degenerate or inverted reference hexahedron: smallest relative corner Jacobian {jacobian}")]
+    #[error(
+        "degenerate or inverted reference hexahedron: smallest relative corner Jacobian {jacobian}"
+    )]
     Degenerate { jacobian: f64 },
     /// The current configuration is inverted: `jacobian` is the smallest of the
     /// centre J = det F and the corner volume ratios, ≤ 0.
@@ -272,7 +291,11 @@ impl Hex8 {
         let min = corner.iter().cloned().fold(f64::INFINITY, f64::min);
         // Relative test so that the unit does not matter; 1e-10 catches collapsed
         // faces/edges (a true zero up to round-off) as well as tangled elements.
-        let relative = if mean > 0.0 { min / mean } else { min.min(mean) };
+        let relative = if mean > 0.0 {
+            min / mean
+        } else {
+            min.min(mean)
+        };
         if relative.is_nan() || relative <= 1e-10 {
             return Err(Hex8Error::Degenerate { jacobian: relative });
         }
@@ -284,9 +307,14 @@ impl Hex8 {
             let j = jacobian(reference, &gp);
             let det = j.determinant();
             if det.is_nan() || det <= 0.0 {
-                return Err(Hex8Error::Degenerate { jacobian: det / mean });
+                return Err(Hex8Error::Degenerate {
+                    jacobian: det / mean,
+                });
             }
-            let j_inv_t = j.try_inverse().ok_or(Hex8Error::Degenerate { jacobian: 0.0 })?.transpose();
+            let j_inv_t = j
+                .try_inverse()
+                .ok_or(Hex8Error::Degenerate { jacobian: 0.0 })?
+                .transpose();
             volume += det;
             for (acc, d) in integral.iter_mut().zip(shape_derivatives(&gp).iter()) {
                 *acc += j_inv_t * d * det;
@@ -321,7 +349,11 @@ impl Hex8 {
             gradient_gram,
             min_mass_per_density: 0.0,
         };
-        hex.min_mass_per_density = hex.lumped_masses(1.0).iter().cloned().fold(f64::INFINITY, f64::min);
+        hex.min_mass_per_density = hex
+            .lumped_masses(1.0)
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
         Ok(hex)
     }
 
@@ -387,15 +419,17 @@ impl Hex8 {
         if worst.is_nan() || worst <= 0.0 {
             return Err(Hex8Error::Inverted { jacobian: worst });
         }
-        let f_inv = f.try_inverse().ok_or(Hex8Error::Inverted { jacobian: 0.0 })?;
+        let f_inv = f
+            .try_inverse()
+            .ok_or(Hex8Error::Inverted { jacobian: 0.0 })?;
         let f_inv_t = f_inv.transpose();
 
         // 2. Neo-Hookean stress, P = μ(F − F⁻ᵀ) + λ ln J F⁻ᵀ.
         let lame = mat.lame_constants();
         let ln_j = j.ln();
         let p = (f - f_inv_t) * lame.mu + f_inv_t * (lame.lambda * ln_j);
-        let energy_density =
-            0.5 * lame.mu * (f.norm_squared() - 3.0) - lame.mu * ln_j + 0.5 * lame.lambda * ln_j * ln_j;
+        let energy_density = 0.5 * lame.mu * (f.norm_squared() - 3.0) - lame.mu * ln_j
+            + 0.5 * lame.lambda * ln_j * ln_j;
 
         // 3. Characteristic length from the current geometry (LS-DYNA: V / A_max).
         let mut max_area: f64 = 0.0;
@@ -412,8 +446,13 @@ impl Hex8 {
         let vol_rate = (f_dot * f_inv).trace();
         let (q_pressure, q_dt) = if vol_rate < 0.0 {
             let q1sq = BULK_VISCOSITY_QUADRATIC * BULK_VISCOSITY_QUADRATIC;
-            let q = mat.density * length * (q1sq * length * vol_rate * vol_rate - BULK_VISCOSITY_LINEAR * c * vol_rate);
-            (q, BULK_VISCOSITY_LINEAR * c + q1sq * length * vol_rate.abs())
+            let q = mat.density
+                * length
+                * (q1sq * length * vol_rate * vol_rate - BULK_VISCOSITY_LINEAR * c * vol_rate);
+            (
+                q,
+                BULK_VISCOSITY_LINEAR * c + q1sq * length * vol_rate.abs(),
+            )
         } else {
             (0.0, 0.0)
         };
@@ -424,8 +463,9 @@ impl Hex8 {
         // (Gershgorin; exact for the diagonal S of a box).
         let gram = f_inv_t * self.gradient_gram * f_inv;
         let row_max = (0..3).map(|i| gram.row(i).abs().sum()).fold(0.0, f64::max);
-        let omega_sq = j * self.volume * (lame.lambda.max(0.0) * gram.trace() + 2.0 * lame.mu * row_max)
-            / (mat.density * self.min_mass_per_density);
+        let omega_sq =
+            j * self.volume * (lame.lambda.max(0.0) * gram.trace() + 2.0 * lame.mu * row_max)
+                / (mat.density * self.min_mass_per_density);
         let critical_dt_bound = 2.0 / omega_sq.sqrt() * viscous_reduction;
         // Cauchy −q I as a Piola stress: −q J F⁻ᵀ.
         let p_visc = f_inv_t * (-q_pressure * j);
@@ -443,13 +483,25 @@ impl Hex8 {
                 }
                 *q_a = frame.tr_mul(&m);
             }
-            let moduli = HourglassModuli { young: mat.young, shear: lame.mu, poisson: mat.poisson };
-            let (w, g_local) =
-                hourglass_energy_and_gradient(&q, self.inv_half_lengths, moduli, hg.coefficient * self.volume);
+            let moduli = HourglassModuli {
+                young: mat.young,
+                shear: lame.mu,
+                poisson: mat.poisson,
+            };
+            let (w, g_local) = hourglass_energy_and_gradient(
+                &q,
+                self.inv_half_lengths,
+                moduli,
+                hg.coefficient * self.volume,
+            );
             hourglass_energy = w;
             let g_global = g_local.map(|g| frame * g);
             for (i, f_i) in hourglass_forces.iter_mut().enumerate() {
-                *f_i = g_global.iter().zip(self.gamma.iter()).map(|(g, gamma)| g * gamma[i]).sum();
+                *f_i = g_global
+                    .iter()
+                    .zip(self.gamma.iter())
+                    .map(|(g, gamma)| g * gamma[i])
+                    .sum();
             }
             remove_net_moment(x, &mut hourglass_forces);
         }
@@ -505,7 +557,11 @@ fn hourglass_energy_and_gradient(
     scale: f64,
 ) -> (f64, [Vector3<f64>; 4]) {
     let [a, b, c] = inv_half;
-    let HourglassModuli { young: e, shear: mu, poisson: nu } = moduli;
+    let HourglassModuli {
+        young: e,
+        shear: mu,
+        poisson: nu,
+    } = moduli;
     let e_bar = e / (1.0 - nu * nu);
     let third = 1.0 / 3.0;
     let ninth = 1.0 / 9.0;
@@ -535,7 +591,11 @@ fn hourglass_energy_and_gradient(
     }
     // ξηζ mode: uncoupled, E on ε_ii, μ on its two shears per component.
     let (a2, b2, c2) = (a * a, b * b, c * c);
-    let k3 = [ninth * (e * a2 + mu * (b2 + c2)), ninth * (e * b2 + mu * (a2 + c2)), ninth * (e * c2 + mu * (a2 + b2))];
+    let k3 = [
+        ninth * (e * a2 + mu * (b2 + c2)),
+        ninth * (e * b2 + mu * (a2 + c2)),
+        ninth * (e * c2 + mu * (a2 + b2)),
+    ];
     for i in 0..3 {
         w += k3[i] * q[3][i] * q[3][i];
         g[3][i] += k3[i] * q[3][i];
@@ -579,7 +639,11 @@ mod tests {
     use nalgebra::Rotation3;
 
     fn tissue() -> NeoHookean {
-        NeoHookean { density: 1100.0, young: 2.0e5, poisson: 0.3 }
+        NeoHookean {
+            density: 1100.0,
+            young: 2.0e5,
+            poisson: 0.3,
+        }
     }
 
     fn unit_cube() -> [Vector3<f64>; 8] {
@@ -588,8 +652,13 @@ mod tests {
 
     /// A box [0,a]×[0,b]×[0,c].
     fn brick(a: f64, b: f64, c: f64) -> [Vector3<f64>; 8] {
-        NATURAL_COORDINATES
-            .map(|n| Vector3::new((n[0] + 1.0) * 0.5 * a, (n[1] + 1.0) * 0.5 * b, (n[2] + 1.0) * 0.5 * c))
+        NATURAL_COORDINATES.map(|n| {
+            Vector3::new(
+                (n[0] + 1.0) * 0.5 * a,
+                (n[1] + 1.0) * 0.5 * b,
+                (n[2] + 1.0) * 0.5 * c,
+            )
+        })
     }
 
     /// A general distorted hexahedron (non-planar faces, no symmetry).
@@ -634,7 +703,11 @@ mod tests {
         }
         let nodes = distorted();
         let field = |x: &Vector3<f64>| 3.0 - 2.0 * x.x + 0.5 * x.y + 4.0 * x.z;
-        for p in [Vector3::new(0.3, -0.7, 0.2), Vector3::new(-0.9, 0.1, 0.95), Vector3::zeros()] {
+        for p in [
+            Vector3::new(0.3, -0.7, 0.2),
+            Vector3::new(-0.9, 0.1, 0.95),
+            Vector3::zeros(),
+        ] {
             let n = shape_functions(&p);
             assert!((n.iter().sum::<f64>() - 1.0).abs() < 1e-15);
             let d: Vector3<f64> = shape_derivatives(&p).iter().sum();
@@ -672,13 +745,19 @@ mod tests {
         let frustum: [Vector3<f64>; 8] = std::array::from_fn(|i| {
             let [xi, eta, zeta] = NATURAL_COORDINATES[i];
             let s = if zeta < 0.0 { s0 } else { s1 };
-            Vector3::new(0.5 * s * xi, 0.5 * s * eta, if zeta < 0.0 { 0.0 } else { h })
+            Vector3::new(
+                0.5 * s * xi,
+                0.5 * s * eta,
+                if zeta < 0.0 { 0.0 } else { h },
+            )
         });
         let v = Hex8::new(&frustum).unwrap().volume();
         assert!((v - 3.5).abs() < 1e-12, "V = {v}");
         // An affine image multiplies the volume by det A (independent: det of a 3×3).
         let a = Matrix3::new(1.2, 0.3, -0.1, 0.0, 0.9, 0.25, 0.1, -0.2, 1.1);
-        let v_a = Hex8::new(&map(&frustum, &a, Vector3::new(5.0, -1.0, 2.0))).unwrap().volume();
+        let v_a = Hex8::new(&map(&frustum, &a, Vector3::new(5.0, -1.0, 2.0)))
+            .unwrap()
+            .volume();
         assert!((v_a - 3.5 * a.determinant()).abs() < 1e-12, "V = {v_a}");
         // Box: a·b·c, and lumped masses ρV/8 each.
         let hex = Hex8::new(&brick(0.3, 0.2, 0.1)).unwrap();
@@ -706,7 +785,11 @@ mod tests {
             }
         }
         v *= (2.0 / n as f64).powi(3);
-        assert!((hex.volume() - v).abs() < 1e-4 * v, "{} vs {v}", hex.volume());
+        assert!(
+            (hex.volume() - v).abs() < 1e-4 * v,
+            "{} vs {v}",
+            hex.volume()
+        );
         let m: f64 = hex.lumped_masses(2.0).iter().sum();
         assert!((m - 2.0 * hex.volume()).abs() < 1e-12);
     }
@@ -722,7 +805,9 @@ mod tests {
         let hex = Hex8::new(&nodes).unwrap();
         let f = sample_f();
         let x = map(&nodes, &f, Vector3::new(0.3, -0.2, 1.0));
-        let r = hex.compute(&x, &at_rest(), &mat, &HourglassControl::default()).unwrap();
+        let r = hex
+            .compute(&x, &at_rest(), &mat, &HourglassControl::default())
+            .unwrap();
         assert!((hex.deformation_gradient(&x) - f).norm() < 1e-13);
         assert!((r.volume_ratio - f.determinant()).abs() < 1e-13);
         assert!(max_norm(&r.hourglass_forces) < 1e-9 * mat.young * hex.volume());
@@ -732,8 +817,13 @@ mod tests {
         for face in FACES {
             for (s, t) in [(-g, -g), (g, -g), (g, g), (-g, g)] {
                 // Bilinear face map: corners 0..3 at (s,t) = (−1,−1), (1,−1), (1,1), (−1,1).
-                let w = [(1.0 - s) * (1.0 - t), (1.0 + s) * (1.0 - t), (1.0 + s) * (1.0 + t), (1.0 - s) * (1.0 + t)]
-                    .map(|v| 0.25 * v);
+                let w = [
+                    (1.0 - s) * (1.0 - t),
+                    (1.0 + s) * (1.0 - t),
+                    (1.0 + s) * (1.0 + t),
+                    (1.0 - s) * (1.0 + t),
+                ]
+                .map(|v| 0.25 * v);
                 let ds = [-(1.0 - t), 1.0 - t, 1.0 + t, -(1.0 + t)].map(|v| 0.25 * v);
                 let dt = [-(1.0 - s), -(1.0 + s), 1.0 + s, 1.0 - s].map(|v| 0.25 * v);
                 let xs: Vector3<f64> = (0..4).map(|k| nodes[face[k]] * ds[k]).sum();
@@ -762,7 +852,8 @@ mod tests {
         use crate::fe::mesh;
         let mat = tissue();
         let n = 3;
-        let (mut nodes, elements) = mesh::block(Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0), [n, n, n]);
+        let (mut nodes, elements) =
+            mesh::block(Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0), [n, n, n]);
         let h = 1.0 / n as f64;
         let shifts = [
             [0.07, -0.05, 0.03],
@@ -789,7 +880,14 @@ mod tests {
         let mut assembled = vec![Vector3::zeros(); nodes.len()];
         for e in &elements {
             let hex = Hex8::new(&mesh::element_nodes(&nodes, e)).unwrap();
-            let r = hex.compute(&mesh::element_nodes(&x, e), &at_rest(), &mat, &HourglassControl::default()).unwrap();
+            let r = hex
+                .compute(
+                    &mesh::element_nodes(&x, e),
+                    &at_rest(),
+                    &mat,
+                    &HourglassControl::default(),
+                )
+                .unwrap();
             assert!((hex.deformation_gradient(&mesh::element_nodes(&x, e)) - f).norm() < 1e-12);
             for (k, &node) in e.iter().enumerate() {
                 assembled[node] += r.forces[k];
@@ -806,7 +904,10 @@ mod tests {
                     for axis in 0..3 {
                         for (end, sign) in [(0, -1.0), (n, 1.0)] {
                             if ijk[axis] == end {
-                                let others: f64 = (0..3).filter(|&a| a != axis).map(|a| tributary(ijk[a])).product();
+                                let others: f64 = (0..3)
+                                    .filter(|&a| a != axis)
+                                    .map(|a| tributary(ijk[a]))
+                                    .product();
                                 let mut normal = Vector3::zeros();
                                 normal[axis] = sign;
                                 expected += p * normal * others;
@@ -837,9 +938,15 @@ mod tests {
                 angle.to_radians(),
             );
             let x = map(&nodes, q.matrix(), Vector3::new(2.0, -3.0, 0.5));
-            let r = hex.compute(&x, &at_rest(), &mat, &HourglassControl::default()).unwrap();
+            let r = hex
+                .compute(&x, &at_rest(), &mat, &HourglassControl::default())
+                .unwrap();
             assert!((r.volume_ratio - 1.0).abs() < 1e-13);
-            assert!(max_norm(&r.forces) < 1e-9 * mat.young * hex.volume(), "{angle}°: {:?}", r.forces);
+            assert!(
+                max_norm(&r.forces) < 1e-9 * mat.young * hex.volume(),
+                "{angle}°: {:?}",
+                r.forces
+            );
             assert!(r.strain_energy.abs() < 1e-9 * mat.young * hex.volume());
         }
     }
@@ -864,14 +971,23 @@ mod tests {
         for alpha in 0..4 {
             for dir in 0..3 {
                 let x = hourglassed(alpha, dir, delta);
-                let r = hex.compute(&x, &at_rest(), &mat, &HourglassControl::default()).unwrap();
-                let work: f64 = (0..8).map(|i| r.hourglass_forces[i].dot(&(x[i] - unit_cube()[i]))).sum();
+                let r = hex
+                    .compute(&x, &at_rest(), &mat, &HourglassControl::default())
+                    .unwrap();
+                let work: f64 = (0..8)
+                    .map(|i| r.hourglass_forces[i].dot(&(x[i] - unit_cube()[i])))
+                    .sum();
                 assert!(work > 0.0, "mode {alpha} dir {dir} not resisted");
-                assert!((work - 2.0 * r.hourglass_energy).abs() < 1e-3 * work, "mode {alpha} dir {dir}");
+                assert!(
+                    (work - 2.0 * r.hourglass_energy).abs() < 1e-3 * work,
+                    "mode {alpha} dir {dir}"
+                );
                 // The one-point part alone would not see it: F is the identity.
                 assert!((hex.deformation_gradient(&x) - Matrix3::identity()).norm() < 1e-15);
                 // Without control the element offers no resistance (the reason for it).
-                let free = hex.compute(&x, &at_rest(), &mat, &HourglassControl { coefficient: 0.0 }).unwrap();
+                let free = hex
+                    .compute(&x, &at_rest(), &mat, &HourglassControl { coefficient: 0.0 })
+                    .unwrap();
                 assert!(max_norm(&free.forces) < 1e-12 * mat.young);
             }
         }
@@ -882,10 +998,23 @@ mod tests {
         let mat = tissue();
         let nodes = distorted();
         let hex = Hex8::new(&nodes).unwrap();
-        let q = Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::new(1.0, 1.0, 0.0)), 1.2);
-        for f in [Matrix3::identity(), *q.matrix(), sample_f(), q.matrix() * sample_f()] {
+        let q = Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(Vector3::new(1.0, 1.0, 0.0)),
+            1.2,
+        );
+        for f in [
+            Matrix3::identity(),
+            *q.matrix(),
+            sample_f(),
+            q.matrix() * sample_f(),
+        ] {
             let r = hex
-                .compute(&map(&nodes, &f, Vector3::new(1.0, 2.0, 3.0)), &at_rest(), &mat, &HourglassControl::default())
+                .compute(
+                    &map(&nodes, &f, Vector3::new(1.0, 2.0, 3.0)),
+                    &at_rest(),
+                    &mat,
+                    &HourglassControl::default(),
+                )
                 .unwrap();
             assert!(max_norm(&r.hourglass_forces) < 1e-10 * mat.young);
             assert!(r.hourglass_energy.abs() < 1e-15 * mat.young);
@@ -904,16 +1033,25 @@ mod tests {
             xi[1] += 0.015 * HOURGLASS_BASE[0][i];
             xi[2] -= 0.01 * HOURGLASS_BASE[3][i];
         }
-        let r = hex.compute(&x, &at_rest(), &mat, &HourglassControl::default()).unwrap();
+        let r = hex
+            .compute(&x, &at_rest(), &mat, &HourglassControl::default())
+            .unwrap();
         let scale = max_norm(&r.hourglass_forces);
         assert!(scale > 0.0);
         let v0 = Vector3::new(0.3, -1.0, 2.0);
         let omega = Vector3::new(-0.7, 0.4, 1.1);
-        let power: f64 = (0..8).map(|i| r.hourglass_forces[i].dot(&(v0 + omega.cross(&x[i])))).sum();
+        let power: f64 = (0..8)
+            .map(|i| r.hourglass_forces[i].dot(&(v0 + omega.cross(&x[i]))))
+            .sum();
         assert!(power.abs() < 1e-12 * scale, "power {power}");
-        let q = Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::new(0.2, 0.9, -0.4)), 1.4);
+        let q = Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(Vector3::new(0.2, 0.9, -0.4)),
+            1.4,
+        );
         let xq = map(&x, q.matrix(), Vector3::new(0.1, 0.2, 0.3));
-        let rq = hex.compute(&xq, &at_rest(), &mat, &HourglassControl::default()).unwrap();
+        let rq = hex
+            .compute(&xq, &at_rest(), &mat, &HourglassControl::default())
+            .unwrap();
         for i in 0..8 {
             assert!((rq.forces[i] - q * r.forces[i]).norm() < 1e-9 * max_norm(&r.forces));
         }
@@ -935,7 +1073,9 @@ mod tests {
             &nalgebra::Unit::new_normalize(Vector3::new(0.4, 0.3, -1.0)),
             60f64.to_radians(),
         );
-        let small = Matrix3::new(1.002, 0.001, -0.0005, 0.0003, 0.999, 0.0015, -0.001, 0.0007, 1.001);
+        let small = Matrix3::new(
+            1.002, 0.001, -0.0005, 0.0003, 0.999, 0.0015, -0.001, 0.0007, 1.001,
+        );
         let mut x = map(&nodes, &(q.matrix() * small), Vector3::new(0.1, 0.2, 0.3));
         for (i, xi) in x.iter_mut().enumerate() {
             let h = Vector3::new(
@@ -951,7 +1091,10 @@ mod tests {
         let step = 1e-7;
         let scale = max_norm(&r.forces);
         let scale_hg = max_norm(&r.hourglass_forces);
-        assert!(scale_hg > 0.01 * scale, "the hourglass part must matter in this test");
+        assert!(
+            scale_hg > 0.01 * scale,
+            "the hourglass part must matter in this test"
+        );
         for i in 0..8 {
             for k in 0..3 {
                 let (mut xp, mut xm) = (x, x);
@@ -960,11 +1103,19 @@ mod tests {
                 let rp = hex.compute(&xp, &at_rest(), &mat, &hg).unwrap();
                 let rm = hex.compute(&xm, &at_rest(), &mat, &hg).unwrap();
                 let fd = (rp.strain_energy - rm.strain_energy) / (2.0 * step);
-                assert!((fd - r.forces[i][k]).abs() < 1e-4 * scale, "node {i} dir {k}: FD {fd} vs {}", r.forces[i][k]);
+                assert!(
+                    (fd - r.forces[i][k]).abs() < 1e-4 * scale,
+                    "node {i} dir {k}: FD {fd} vs {}",
+                    r.forces[i][k]
+                );
                 // The hourglass part on its own, against its own energy.
                 let fd_hg = (rp.hourglass_energy - rm.hourglass_energy) / (2.0 * step);
                 let err_hg = (fd_hg - r.hourglass_forces[i][k]).abs();
-                assert!(err_hg < 1e-3 * scale_hg, "node {i} dir {k}: FD {fd_hg} vs {}", r.hourglass_forces[i][k]);
+                assert!(
+                    err_hg < 1e-3 * scale_hg,
+                    "node {i} dir {k}: FD {fd_hg} vs {}",
+                    r.hourglass_forces[i][k]
+                );
             }
         }
     }
@@ -989,16 +1140,36 @@ mod tests {
         for (anticlastic, expected) in [(1.0, eb), (0.0, eb / (1.0 - nu * nu))] {
             let x = nodes.map(|p| {
                 let r = p - centre;
-                p + Vector3::new(-kappa * r.x * r.y, 0.0, anticlastic * nu * kappa * r.y * r.z)
+                p + Vector3::new(
+                    -kappa * r.x * r.y,
+                    0.0,
+                    anticlastic * nu * kappa * r.y * r.z,
+                )
             });
-            let r = hex.compute(&x, &at_rest(), &mat, &HourglassControl::default()).unwrap();
+            let r = hex
+                .compute(&x, &at_rest(), &mat, &HourglassControl::default())
+                .unwrap();
             assert!((hex.deformation_gradient(&x) - Matrix3::identity()).norm() < 1e-15);
-            assert!((r.strain_energy - expected).abs() < 1e-6 * expected, "{} vs {expected}", r.strain_energy);
+            assert!(
+                (r.strain_energy - expected).abs() < 1e-6 * expected,
+                "{} vs {expected}",
+                r.strain_energy
+            );
             // The same beam segment meshed at an angle (reference and deformed
             // nodes rotated by Q): the element's own axes make it the same energy.
-            let q = Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, -0.5)), 0.9);
+            let q = Rotation3::from_axis_angle(
+                &nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, -0.5)),
+                0.9,
+            );
             let rotated = Hex8::new(&nodes.map(|p| q * p)).unwrap();
-            let rr = rotated.compute(&x.map(|p| q * p), &at_rest(), &mat, &HourglassControl::default()).unwrap();
+            let rr = rotated
+                .compute(
+                    &x.map(|p| q * p),
+                    &at_rest(),
+                    &mat,
+                    &HourglassControl::default(),
+                )
+                .unwrap();
             assert!(
                 (rr.strain_energy - expected).abs() < 1e-6 * expected,
                 "rotated mesh: {} vs {expected}",
@@ -1032,16 +1203,30 @@ mod tests {
         // NaN position.
         let mut nan = cube;
         nan[3].y = f64::NAN;
-        assert_eq!(hex.compute(&nan, &at_rest(), &mat, &HourglassControl::default()), Err(Hex8Error::NonFinite));
+        assert_eq!(
+            hex.compute(&nan, &at_rest(), &mat, &HourglassControl::default()),
+            Err(Hex8Error::NonFinite)
+        );
         // Reference: collapsed top face, mirrored ordering, a tangled node, NaN.
         let collapsed = cube.map(|p| Vector3::new(p.x, p.y, 0.0));
-        assert!(matches!(Hex8::new(&collapsed), Err(Hex8Error::Degenerate { .. })));
-        assert!(matches!(Hex8::new(&mirrored), Err(Hex8Error::Degenerate { .. })));
+        assert!(matches!(
+            Hex8::new(&collapsed),
+            Err(Hex8Error::Degenerate { .. })
+        ));
+        assert!(matches!(
+            Hex8::new(&mirrored),
+            Err(Hex8Error::Degenerate { .. })
+        ));
         let mut tangled = cube;
         tangled[6] = Vector3::new(0.1, 0.1, 0.1);
-        assert!(matches!(Hex8::new(&tangled), Err(Hex8Error::Degenerate { .. })));
+        assert!(matches!(
+            Hex8::new(&tangled),
+            Err(Hex8Error::Degenerate { .. })
+        ));
         assert_eq!(Hex8::new(&nan).unwrap_err(), Hex8Error::NonFinite);
-        assert!(Hex8Error::Inverted { jacobian: -0.5 }.to_string().contains("-0.5"));
+        assert!(Hex8Error::Inverted { jacobian: -0.5 }
+            .to_string()
+            .contains("-0.5"));
     }
 
     #[test]
@@ -1050,19 +1235,32 @@ mod tests {
         let mat = tissue();
         let side = 0.02;
         let cube = unit_cube().map(|p| p * side);
-        let r = Hex8::new(&cube).unwrap().compute(&cube, &at_rest(), &mat, &HourglassControl::default()).unwrap();
+        let r = Hex8::new(&cube)
+            .unwrap()
+            .compute(&cube, &at_rest(), &mat, &HourglassControl::default())
+            .unwrap();
         assert!((r.critical_dt - side / mat.wave_speed()).abs() < 1e-12 * r.critical_dt);
         // The bound for a free cube is its exact limit h sqrt(ρ/(3λ+2μ)) (the
         // dilatation mode, see tests/solid_stability.rs).
         let (lambda, mu) = mat.lame();
         let exact = side * (mat.density / (3.0 * lambda + 2.0 * mu)).sqrt();
-        assert!((r.critical_dt_bound - exact).abs() < 1e-12 * exact, "{} vs {exact}", r.critical_dt_bound);
+        assert!(
+            (r.critical_dt_bound - exact).abs() < 1e-12 * exact,
+            "{} vs {exact}",
+            r.critical_dt_bound
+        );
         let b = brick(0.3, 0.05, 0.1);
-        let rb = Hex8::new(&b).unwrap().compute(&b, &at_rest(), &mat, &HourglassControl::default()).unwrap();
+        let rb = Hex8::new(&b)
+            .unwrap()
+            .compute(&b, &at_rest(), &mat, &HourglassControl::default())
+            .unwrap();
         assert!((rb.critical_dt - 0.05 / mat.wave_speed()).abs() < 1e-12 * rb.critical_dt);
         // Compressed to half its height the cube's step halves (current geometry).
         let squashed = cube.map(|p| Vector3::new(p.x, p.y, 0.5 * p.z));
-        let rs = Hex8::new(&cube).unwrap().compute(&squashed, &at_rest(), &mat, &HourglassControl::default()).unwrap();
+        let rs = Hex8::new(&cube)
+            .unwrap()
+            .compute(&squashed, &at_rest(), &mat, &HourglassControl::default())
+            .unwrap();
         assert!((rs.critical_dt - 0.5 * side / mat.wave_speed()).abs() < 1e-12 * rs.critical_dt);
     }
 
@@ -1073,7 +1271,9 @@ mod tests {
         let hex = Hex8::new(&cube).unwrap();
         // Uniform compression rate ε̇ = −10 /s along z: v_z = −10 z.
         let v = cube.map(|p| Vector3::new(0.0, 0.0, -10.0 * p.z));
-        let r = hex.compute(&cube, &v, &mat, &HourglassControl::default()).unwrap();
+        let r = hex
+            .compute(&cube, &v, &mat, &HourglassControl::default())
+            .unwrap();
         // Internal-force power f·v > 0: the viscous force takes energy out.
         let power: f64 = (0..8).map(|i| r.bulk_viscosity_forces[i].dot(&v[i])).sum();
         // Independent value: q = ρ l (Q1² l ε̇² + Q2 c |ε̇|), power = q |ε̇| V.
@@ -1083,7 +1283,9 @@ mod tests {
         assert!(r.critical_dt < 1.0 / c);
         // Expansion: none.
         let v_out = v.map(|w| -w);
-        let r_out = hex.compute(&cube, &v_out, &mat, &HourglassControl::default()).unwrap();
+        let r_out = hex
+            .compute(&cube, &v_out, &mat, &HourglassControl::default())
+            .unwrap();
         assert!(max_norm(&r_out.bulk_viscosity_forces) == 0.0);
         assert!((r_out.critical_dt - 1.0 / c).abs() < 1e-12);
     }
@@ -1092,7 +1294,11 @@ mod tests {
     fn hourglass_coefficient_is_validated() {
         assert!(HourglassControl::default().validate().is_ok());
         assert!(HourglassControl { coefficient: -0.1 }.validate().is_err());
-        assert!(HourglassControl { coefficient: f64::NAN }.validate().is_err());
+        assert!(HourglassControl {
+            coefficient: f64::NAN
+        }
+        .validate()
+        .is_err());
         let s = serde_json::to_string(&HourglassControl::default()).unwrap();
         assert_eq!(s, r#"{"coefficient":1.0}"#);
     }

@@ -83,20 +83,32 @@ impl NeoHookean {
     /// Checks density > 0, E > 0, −1 < ν < 0.5, all finite. The first failing
     /// field is reported (density, then young, then poisson).
     pub fn validate(&self) -> Result<(), MaterialError> {
-        for (field, value) in [("density", self.density), ("young", self.young), ("poisson", self.poisson)] {
+        for (field, value) in [
+            ("density", self.density),
+            ("young", self.young),
+            ("poisson", self.poisson),
+        ] {
             if !value.is_finite() {
                 return Err(MaterialError::NotFinite { field, value });
             }
         }
         if self.density <= 0.0 {
-            return Err(MaterialError::NotPositive { field: "density", value: self.density });
+            return Err(MaterialError::NotPositive {
+                field: "density",
+                value: self.density,
+            });
         }
         if self.young <= 0.0 {
-            return Err(MaterialError::NotPositive { field: "young", value: self.young });
+            return Err(MaterialError::NotPositive {
+                field: "young",
+                value: self.young,
+            });
         }
         // ν → 0.5 makes λ infinite (incompressible), ν → −1 makes the bulk modulus vanish.
         if !(self.poisson > -1.0 && self.poisson < 0.5) {
-            return Err(MaterialError::PoissonOutOfRange { value: self.poisson });
+            return Err(MaterialError::PoissonOutOfRange {
+                value: self.poisson,
+            });
         }
         Ok(())
     }
@@ -111,7 +123,10 @@ impl NeoHookean {
     #[inline]
     pub fn lame_constants(&self) -> Lame {
         let (e, nu) = (self.young, self.poisson);
-        Lame { lambda: e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), mu: e / (2.0 * (1.0 + nu)) }
+        Lame {
+            lambda: e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+            mu: e / (2.0 * (1.0 + nu)),
+        }
     }
 
     /// Shear modulus μ in Pa.
@@ -143,7 +158,11 @@ mod tests {
     use nalgebra::{Rotation3, Vector3};
 
     fn tissue() -> NeoHookean {
-        NeoHookean { density: 1100.0, young: 2.0e5, poisson: 0.3 }
+        NeoHookean {
+            density: 1100.0,
+            young: 2.0e5,
+            poisson: 0.3,
+        }
     }
 
     fn sample_f() -> Matrix3<f64> {
@@ -164,27 +183,80 @@ mod tests {
     #[test]
     fn poisson_zero_gives_bar_wave_speed() {
         // ν = 0 ⇒ λ = 0, μ = E/2, c = sqrt(E/ρ): the 1-D bar speed used in the engine test.
-        let m = NeoHookean { density: 2000.0, young: 1.8e10, poisson: 0.0 };
+        let m = NeoHookean {
+            density: 2000.0,
+            young: 1.8e10,
+            poisson: 0.0,
+        };
         assert!((m.wave_speed() - 3000.0).abs() < 1e-9);
     }
 
     #[test]
     fn validation_names_the_field() {
-        let bad_nu = NeoHookean { poisson: 0.7, ..tissue() };
-        assert_eq!(bad_nu.validate().unwrap_err().to_string(), "poisson: 0.7 is outside (-1, 0.5)");
-        let bad_rho = NeoHookean { density: 0.0, ..tissue() };
-        assert_eq!(bad_rho.validate().unwrap_err().to_string(), "density: 0 must be positive");
-        let bad_e = NeoHookean { young: -1.0, ..tissue() };
-        assert_eq!(bad_e.validate().unwrap_err().to_string(), "young: -1 must be positive");
-        let nan_e = NeoHookean { young: f64::NAN, ..tissue() };
-        assert_eq!(nan_e.validate().unwrap_err().to_string(), "young: NaN is not a finite number");
-        let inf_rho = NeoHookean { density: f64::INFINITY, ..tissue() };
-        assert!(matches!(inf_rho.validate(), Err(MaterialError::NotFinite { field: "density", .. })));
+        let bad_nu = NeoHookean {
+            poisson: 0.7,
+            ..tissue()
+        };
+        assert_eq!(
+            bad_nu.validate().unwrap_err().to_string(),
+            "poisson: 0.7 is outside (-1, 0.5)"
+        );
+        let bad_rho = NeoHookean {
+            density: 0.0,
+            ..tissue()
+        };
+        assert_eq!(
+            bad_rho.validate().unwrap_err().to_string(),
+            "density: 0 must be positive"
+        );
+        let bad_e = NeoHookean {
+            young: -1.0,
+            ..tissue()
+        };
+        assert_eq!(
+            bad_e.validate().unwrap_err().to_string(),
+            "young: -1 must be positive"
+        );
+        let nan_e = NeoHookean {
+            young: f64::NAN,
+            ..tissue()
+        };
+        assert_eq!(
+            nan_e.validate().unwrap_err().to_string(),
+            "young: NaN is not a finite number"
+        );
+        let inf_rho = NeoHookean {
+            density: f64::INFINITY,
+            ..tissue()
+        };
+        assert!(matches!(
+            inf_rho.validate(),
+            Err(MaterialError::NotFinite {
+                field: "density",
+                ..
+            })
+        ));
         for nu in [0.5, -1.0, 0.5000001] {
-            assert!(NeoHookean { poisson: nu, ..tissue() }.validate().is_err(), "ν = {nu}");
+            assert!(
+                NeoHookean {
+                    poisson: nu,
+                    ..tissue()
+                }
+                .validate()
+                .is_err(),
+                "ν = {nu}"
+            );
         }
         for nu in [0.499, -0.99, 0.0] {
-            assert!(NeoHookean { poisson: nu, ..tissue() }.validate().is_ok(), "ν = {nu}");
+            assert!(
+                NeoHookean {
+                    poisson: nu,
+                    ..tissue()
+                }
+                .validate()
+                .is_ok(),
+                "ν = {nu}"
+            );
         }
     }
 
@@ -203,7 +275,11 @@ mod tests {
                 fp[(i, j)] += h;
                 fm[(i, j)] -= h;
                 let fd = (m.strain_energy_density(&fp) - m.strain_energy_density(&fm)) / (2.0 * h);
-                assert!((fd - p[(i, j)]).abs() < 1e-6 * m.young, "P[{i}{j}] = {} vs FD {fd}", p[(i, j)]);
+                assert!(
+                    (fd - p[(i, j)]).abs() < 1e-6 * m.young,
+                    "P[{i}{j}] = {} vs FD {fd}",
+                    p[(i, j)]
+                );
             }
         }
     }
@@ -224,7 +300,10 @@ mod tests {
         let eps = Matrix3::new(1.0, 0.4, -0.2, 0.4, -0.5, 0.3, -0.2, 0.3, 0.8) * 1e-6;
         let p = m.first_piola(&(Matrix3::identity() + eps));
         let hooke = Matrix3::identity() * (lambda * eps.trace()) + eps * (2.0 * mu);
-        assert!((p - hooke).norm() < 1e-5 * hooke.norm(), "P = {p}, Hooke = {hooke}");
+        assert!(
+            (p - hooke).norm() < 1e-5 * hooke.norm(),
+            "P = {p}, Hooke = {hooke}"
+        );
     }
 
     #[test]
@@ -238,7 +317,9 @@ mod tests {
         let f = sample_f();
         let qf = q.matrix() * f;
         assert!((m.first_piola(&qf) - q.matrix() * m.first_piola(&f)).norm() < 1e-9 * m.young);
-        assert!((m.strain_energy_density(&qf) - m.strain_energy_density(&f)).abs() < 1e-9 * m.young);
+        assert!(
+            (m.strain_energy_density(&qf) - m.strain_energy_density(&f)).abs() < 1e-9 * m.young
+        );
         // A pure rotation is stress free.
         assert!(m.first_piola(q.matrix()).norm() < 1e-9 * m.young);
     }

@@ -1,0 +1,442 @@
+//! The FE model of the arm (SPEC §6, rigid lower arm, revolute elbow), built from
+//! [`ArmModel`] as a [`crate::fe::Model`].
+//!
+//! Layout of the model (indices are stable and exposed in [`FeArm`]):
+//!
+//! * body 0 `upper_arm`: humerus and shoulder girdle, **fixed**. Its slaved nodes
+//!   are the muscle origins; upper-arm via points are body points on it.
+//! * body 1 `lower_arm`: ulna, radius and hand as one rigid body with the mass,
+//!   centre of mass and inertia of `arm.json` (`lower_arm`), plus the optional 0.4 kg
+//!   hand mass as a lump. It is either driven by a prescribed rotation about the
+//!   elbow axis (simulations 1–25) or free (closed-loop simulations, issue 5).
+//!   Its slaved nodes are the muscle insertions; lower-arm via points are body points.
+//! * joint 0 `elbow`: revolute about the elbow axis of `arm.json`, with the SPEC §6
+//!   spring: 0.6 N m/rad inside 25°…130°, 60 N m/rad beyond, zero moment at θ0 = 88°.
+//! * elements 0…11: the muscles in `arm.json` order, materials `flexor` and
+//!   `extensor` (Table 2), so [`crate::fe::Simulation::set_group_activation`] drives
+//!   a whole group.
+//!
+//! The model is built in the posture θ_start (the drive's angle at t = 0): lower-arm
+//! points, centre of mass and inertia tensor are rotated from θ0 to θ_start with
+//! [`ArmModel::lower_arm_rotation`], and the joint's `initial_angle` is θ_start, so
+//! the FE joint angle is the SPEC §2 flexion angle throughout.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::data::{Body as ArmBody, MuscleGroup};
+use super::model::ArmModel;
+use crate::fe::curve::Curve;
+use crate::fe::model::{
+    Control, Element, Joint, JointSpring, Load, MassLump, Material, Model, Motion, Node, RigidBody,
+    ViaPoint,
+};
+
+/// Material name of the flexor group in the FE model.
+pub const FLEXOR_MATERIAL: &str = "flexor";
+/// Material name of the extensor group in the FE model.
+pub const EXTENSOR_MATERIAL: &str = "extensor";
+/// Index of the fixed upper-arm body.
+pub const UPPER_ARM_BODY: usize = 0;
+/// Index of the lower-arm body.
+pub const LOWER_ARM_BODY: usize = 1;
+/// Index of the elbow joint.
+pub const ELBOW_JOINT: usize = 0;
+
+/// SPEC §6 revolute elbow: stiffness inside the range [N m/rad].
+pub const JOINT_STIFFNESS: f64 = 0.6;
+/// SPEC §6: stiffness beyond either limit [N m/rad].
+pub const JOINT_STIFFNESS_OUTSIDE: f64 = 60.0;
+/// SPEC §6: the range of the soft stiffness [deg].
+pub const JOINT_RANGE_DEG: [f64; 2] = [25.0, 130.0];
+
+/// The FE material name of a group.
+pub fn material_name(group: MuscleGroup) -> &'static str {
+    match group {
+        MuscleGroup::Flexor => FLEXOR_MATERIAL,
+        MuscleGroup::Extensor => EXTENSOR_MATERIAL,
+    }
+}
+
+/// How the lower arm moves.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ElbowDrive {
+    /// Prescribed rotation about the elbow axis: `angle` is θ(t) [rad] (absolute
+    /// flexion angle; the body turns by θ(t) − θ(0)).
+    Prescribed { angle: Curve },
+    /// A free rigid body on the revolute joint, starting at rest at `initial_angle` [rad].
+    Free { initial_angle: f64 },
+}
+
+impl ElbowDrive {
+    /// θ at t = 0 [rad].
+    pub fn initial_angle(&self) -> f64 {
+        match self {
+            ElbowDrive::Prescribed { angle } => angle.value(0.0),
+            ElbowDrive::Free { initial_angle } => *initial_angle,
+        }
+    }
+}
+
+/// Options of the FE arm.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FeArmOptions {
+    pub drive: ElbowDrive,
+    /// Add the 0.4 kg hand mass of `arm.json` (simulations 29–34).
+    pub hand_mass: bool,
+    /// Keep the muscles' parallel damping D (Table 2); `false` sets D = 0 (sims 3–4).
+    pub muscle_damping: bool,
+    /// Initial activation of the flexor and the extensor group.
+    pub flexor_activation: f64,
+    pub extensor_activation: f64,
+    /// Gravity (−9.81 m/s² along z, SPEC §2) from t = 0.
+    pub gravity: bool,
+    /// Upper bound of the explicit step [s]. With the lower arm prescribed nothing in
+    /// the model limits the step (every element's end points are fixed or driven), so
+    /// this sets it.
+    pub dt_max: f64,
+    /// Muscle element mass [kg] (split to origin and insertion; both are slaved to
+    /// rigid bodies here, so it only adds to the lower arm's mass when > 0).
+    pub muscle_mass: f64,
+    /// The engine's energy-balance check (`control.energy_error_threshold`).
+    pub energy_error_threshold: Option<f64>,
+}
+
+impl Default for FeArmOptions {
+    fn default() -> Self {
+        FeArmOptions {
+            drive: ElbowDrive::Free {
+                initial_angle: 88f64.to_radians(),
+            },
+            hand_mass: false,
+            muscle_damping: true,
+            flexor_activation: 0.005,
+            extensor_activation: 0.005,
+            gravity: false,
+            dt_max: 1e-4,
+            muscle_mass: 0.0,
+            energy_error_threshold: Control::default().energy_error_threshold,
+        }
+    }
+}
+
+/// The built model and where its parts are.
+#[derive(Clone, Debug)]
+pub struct FeArm {
+    pub model: Model,
+    /// Model element index of each muscle, in `arm.json` order.
+    pub muscle_elements: Vec<usize>,
+    /// Elbow axis point and unit direction (global; the upper arm is fixed, so they
+    /// do not move).
+    pub axis_point: Vector3<f64>,
+    pub axis: Vector3<f64>,
+    /// θ at t = 0 [rad].
+    pub initial_angle: f64,
+    /// Lower-arm moment of inertia about the elbow axis [kg m²] (with the hand mass if
+    /// it was added), from [`ArmModel::lower_arm_inertia`].
+    pub inertia_about_axis: f64,
+}
+
+/// Why the FE arm could not be built.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FeArmError {
+    #[error("FE arm: {field}: {message}")]
+    Option {
+        field: &'static str,
+        message: String,
+    },
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    [
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+    ]
+}
+
+/// Builds the FE model of the arm.
+pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
+    for (field, a) in [
+        ("flexor_activation", opts.flexor_activation),
+        ("extensor_activation", opts.extensor_activation),
+    ] {
+        if !(0.0..=1.0).contains(&a) {
+            return Err(FeArmError::Option {
+                field,
+                message: format!("{a} is outside [0, 1]"),
+            });
+        }
+    }
+    if !(opts.dt_max.is_finite() && opts.dt_max > 0.0) {
+        return Err(FeArmError::Option {
+            field: "dt_max",
+            message: format!("{} must be > 0", opts.dt_max),
+        });
+    }
+    if !(opts.muscle_mass.is_finite() && opts.muscle_mass >= 0.0) {
+        return Err(FeArmError::Option {
+            field: "muscle_mass",
+            message: format!("{} must be >= 0", opts.muscle_mass),
+        });
+    }
+    let theta_start = opts.drive.initial_angle();
+    if !(theta_start.is_finite() && theta_start > 0.0 && theta_start < std::f64::consts::PI) {
+        return Err(FeArmError::Option {
+            field: "drive",
+            message: format!("initial angle {theta_start} rad is outside (0, π)"),
+        });
+    }
+    let data = arm.data();
+    let (axis_point, axis) = arm.axis();
+    let rot = arm.lower_arm_rotation(theta_start);
+    let r = rot.matrix();
+    // A lower-arm point from θ0 to θ_start; upper-arm points stay.
+    let place = |body: ArmBody, p: [f64; 3]| match body {
+        ArmBody::UpperArm => v3(p),
+        ArmBody::LowerArm => arm.lower_arm_point(&v3(p), theta_start),
+    };
+    let body_index = |body: ArmBody| match body {
+        ArmBody::UpperArm => UPPER_ARM_BODY,
+        ArmBody::LowerArm => LOWER_ARM_BODY,
+    };
+
+    let mut materials = std::collections::BTreeMap::new();
+    for g in [MuscleGroup::Flexor, MuscleGroup::Extensor] {
+        let mut m = arm.material(g).clone();
+        if !opts.muscle_damping {
+            m.damping = 0.0;
+        }
+        materials.insert(material_name(g).to_string(), Material::Muscle(m));
+    }
+
+    let mut nodes = Vec::new();
+    let mut upper_nodes = Vec::new();
+    let mut lower_nodes = Vec::new();
+    let mut elements = Vec::new();
+    let mut muscle_elements = Vec::new();
+    for mu in arm.muscles() {
+        // Origin and insertion are nodes slaved to their bone; via points are points
+        // fixed to a body (the engine's `{"body", "position"}` via points).
+        let mut end_node = |p: &super::data::PathPoint| {
+            let k = nodes.len();
+            nodes.push(Node {
+                position: place(p.body, p.position_m),
+                ..Node::default()
+            });
+            match p.body {
+                ArmBody::UpperArm => upper_nodes.push(k),
+                ArmBody::LowerArm => lower_nodes.push(k),
+            }
+            k
+        };
+        let origin = end_node(&mu.origin);
+        let insertion = end_node(&mu.insertion);
+        let via = mu
+            .via_points
+            .iter()
+            .map(|p| ViaPoint::Body {
+                body: body_index(p.body),
+                position: place(p.body, p.position_m),
+            })
+            .collect();
+        muscle_elements.push(elements.len());
+        elements.push(Element::Muscle {
+            name: mu.name.clone(),
+            origin,
+            insertion,
+            via,
+            material: material_name(mu.group).to_string(),
+            pcsa: mu.pcsa_m2,
+            l_opt: mu.l_opt_m,
+            c_sh: mu.c_sh,
+            mass: opts.muscle_mass,
+            activation: match mu.group {
+                MuscleGroup::Flexor => opts.flexor_activation,
+                MuscleGroup::Extensor => opts.extensor_activation,
+            },
+            part: None,
+        });
+    }
+
+    let la = &data.lower_arm;
+    let i_com = Matrix3::from_fn(|i, j| la.inertia_about_com_kgm2[i][j]);
+    let mut lumps = vec![MassLump {
+        mass: la.mass_kg,
+        center: place(ArmBody::LowerArm, la.com_m),
+        // Inertia tensors turn with the body: I' = R I Rᵀ.
+        inertia: rows(&(r * i_com * r.transpose())),
+    }];
+    if opts.hand_mass {
+        lumps.push(MassLump {
+            mass: la.hand_mass.mass_kg,
+            center: place(ArmBody::LowerArm, la.hand_mass.position_m),
+            inertia: [[0.0; 3]; 3],
+        });
+    }
+    let motion = match &opts.drive {
+        ElbowDrive::Prescribed { angle } => Motion::PrescribedRotation {
+            point: axis_point,
+            axis,
+            angle: angle.clone(),
+        },
+        ElbowDrive::Free { .. } => Motion::Free,
+    };
+    let rigid_bodies = vec![
+        RigidBody {
+            name: "upper_arm".into(),
+            nodes: upper_nodes,
+            motion: Motion::Fixed,
+            ..RigidBody::default()
+        },
+        RigidBody {
+            name: "lower_arm".into(),
+            nodes: lower_nodes,
+            extra_mass: lumps,
+            motion,
+            ..RigidBody::default()
+        },
+    ];
+    let t0 = arm.theta0();
+    let joints = vec![Joint::Revolute {
+        name: "elbow".into(),
+        body_a: Some(UPPER_ARM_BODY),
+        body_b: LOWER_ARM_BODY,
+        point: axis_point,
+        axis,
+        initial_angle: theta_start,
+        spring: Some(JointSpring::Stops {
+            neutral: t0,
+            range: [
+                JOINT_RANGE_DEG[0].to_radians(),
+                JOINT_RANGE_DEG[1].to_radians(),
+            ],
+            stiffness: JOINT_STIFFNESS,
+            stiffness_outside: JOINT_STIFFNESS_OUTSIDE,
+        }),
+        damping: 0.0,
+        penalty_stiffness: None,
+    }];
+    let loads = if opts.gravity {
+        vec![Load::Gravity {
+            acceleration: Vector3::new(0.0, 0.0, -9.81),
+            start: 0.0,
+        }]
+    } else {
+        Vec::new()
+    };
+    let model = Model {
+        title: "armsim right arm: rigid lower arm, revolute elbow, 12 Hill muscles".into(),
+        nodes,
+        materials,
+        elements,
+        rigid_bodies,
+        joints,
+        loads,
+        control: Control {
+            dt_max: Some(opts.dt_max),
+            energy_error_threshold: opts.energy_error_threshold,
+            ..Control::default()
+        },
+        ..Model::default()
+    };
+    Ok(FeArm {
+        model,
+        muscle_elements,
+        axis_point,
+        axis,
+        initial_angle: theta_start,
+        inertia_about_axis: arm.lower_arm_inertia(opts.hand_mass),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fe::Simulation;
+
+    fn arm() -> ArmModel {
+        ArmModel::bundled().expect("bundled arm")
+    }
+
+    #[test]
+    fn muscle_lengths_of_the_fe_model_match_the_arm_kinematics() {
+        // The engine measures each element's polyline from its nodes and body points;
+        // ArmModel::muscle_length computes it from arm.json directly. Built at
+        // several angles, the two must agree to round-off.
+        let arm = arm();
+        for deg in [25.0, 50.0, 88.0, 100.0, 140.0] {
+            let th = f64::to_radians(deg);
+            let opts = FeArmOptions {
+                drive: ElbowDrive::Prescribed {
+                    angle: Curve::Constant { value: th },
+                },
+                ..FeArmOptions::default()
+            };
+            let fe = build(&arm, &opts).unwrap();
+            let sim = Simulation::new(&fe.model).unwrap();
+            assert!((sim.joint_angle(ELBOW_JOINT).unwrap() - th).abs() < 1e-12);
+            for (i, &e) in fe.muscle_elements.iter().enumerate() {
+                let l_fe = sim.muscle(e).unwrap().length;
+                let l_arm = arm.muscle_length(i, th);
+                assert!(
+                    (l_fe - l_arm).abs() < 1e-12,
+                    "{} at {deg}°: FE {l_fe} vs arm {l_arm}",
+                    arm.muscles()[i].name
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn lower_arm_body_has_the_arm_mass_and_axis_inertia() {
+        // Rigid-body mass properties from the engine vs ArmModel's parallel-axis sums
+        // (which docs/arm-model.md checks against 324 and 760 kg cm²), built away from
+        // θ0 so that the rotation of the inertia tensor is exercised.
+        let arm = arm();
+        for hand in [false, true] {
+            let opts = FeArmOptions {
+                drive: ElbowDrive::Free { initial_angle: 1.0 },
+                hand_mass: hand,
+                ..FeArmOptions::default()
+            };
+            let fe = build(&arm, &opts).unwrap();
+            let sim = Simulation::new(&fe.model).unwrap();
+            let b = sim.body(LOWER_ARM_BODY).unwrap();
+            let la = &arm.data().lower_arm;
+            let m = la.mass_kg + if hand { la.hand_mass.mass_kg } else { 0.0 };
+            assert!((b.mass - m).abs() < 1e-12);
+            let n = fe.axis;
+            let d = b.center - fe.axis_point;
+            let perp = d - n * n.dot(&d);
+            let i_axis = n.dot(&(b.spatial_inertia() * n)) + b.mass * perp.norm_squared();
+            assert!(
+                (i_axis - arm.lower_arm_inertia(hand)).abs() < 1e-12,
+                "hand {hand}: {i_axis}"
+            );
+            assert!((fe.inertia_about_axis - arm.lower_arm_inertia(hand)).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn bad_options_are_named() {
+        let arm = arm();
+        let opts = FeArmOptions {
+            flexor_activation: 1.5,
+            ..FeArmOptions::default()
+        };
+        let e = build(&arm, &opts).unwrap_err().to_string();
+        assert!(e.contains("flexor_activation") && e.contains("1.5"), "{e}");
+        let opts = FeArmOptions {
+            dt_max: 0.0,
+            ..FeArmOptions::default()
+        };
+        assert!(build(&arm, &opts)
+            .unwrap_err()
+            .to_string()
+            .contains("dt_max"));
+    }
+}

@@ -1,0 +1,361 @@
+//! `armsim`: the arm model and Table 3's simulations from the command line.
+//! See `docs/armsim.md`. Every error ends the process with a one-line message on
+//! stderr (`armsim: ...`) and a non-zero exit code.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+use serde_json::json;
+
+use solver::arm::fe_model::{JOINT_RANGE_DEG, JOINT_STIFFNESS, JOINT_STIFFNESS_OUTSIDE};
+use solver::arm::{ArmModel, MuscleGroup};
+use solver::report;
+use solver::scenario::{self, Kind, RunOptions, RunResult, ScenarioError};
+
+/// Extensor co-contraction share of SPEC §4.3 (paper_tables.json `controller`).
+const CO_CONTRACTION_EXTENSOR: f64 = 0.05;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "armsim",
+    version,
+    about = "Active human arm model (Östh, Brolin & Happee 2012): the FE arm and Table 3's simulations",
+    long_about = "Active human arm model (Östh, Brolin & Happee 2012): an explicit FE right arm with 12 \
+                  Hill-type muscles. `armsim model` describes the arm; `armsim run <id>` runs one \
+                  simulation of Table 3 into results/sim<id>/; `armsim matrix --sims 1-25` runs many \
+                  in parallel and writes results/report.md."
+)]
+struct Cli {
+    /// Arm geometry file to use instead of the bundled solver/data/arm.json.
+    #[arg(long, global = true, value_name = "PATH")]
+    arm: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print a JSON description of the arm model: muscles at 88°, lower-arm mass and
+    /// inertia, the elbow joint, M_f, M_e and the balanced co-contraction.
+    Model,
+    /// Run one simulation of Table 3 (1–25 in this version) into <out>/sim<id>/:
+    /// timeseries.csv, summary.json, plot.png.
+    Run {
+        /// Simulation number (Table 3 id).
+        id: u32,
+        #[command(flatten)]
+        common: RunArgs,
+    },
+    /// Run several simulations in parallel and write <out>/report.md with figures.
+    Matrix {
+        /// Simulations to run: a list of ids and ranges, e.g. `1-25` or `1,5-13,20`.
+        #[arg(long, value_name = "LIST", default_value = "1-25")]
+        sims: String,
+        /// Worker threads (default: the number of cores).
+        #[arg(long, value_name = "N")]
+        jobs: Option<usize>,
+        /// Do not show a progress bar.
+        #[arg(long)]
+        quiet: bool,
+        #[command(flatten)]
+        common: RunArgs,
+    },
+}
+
+#[derive(clap::Args, Debug)]
+struct RunArgs {
+    /// Output directory (one sim<id>/ folder per simulation inside).
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    out: PathBuf,
+    /// Explicit time step [s]; the lower arm is driven, so it sets the step.
+    #[arg(long, value_name = "SECONDS", default_value_t = 1e-4)]
+    dt: f64,
+    /// Fraction of Table 3's duration to simulate, in (0, 1] (short variants).
+    #[arg(long, value_name = "FRACTION", default_value_t = 1.0)]
+    duration_scale: f64,
+}
+
+impl RunArgs {
+    fn options(&self) -> Result<RunOptions, String> {
+        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 1e-3) {
+            return Err(format!(
+                "--dt {}: must be in (0, 1e-3] s (the 1 ms sampling interval)",
+                self.dt
+            ));
+        }
+        if !(self.duration_scale > 0.0 && self.duration_scale <= 1.0) {
+            return Err(format!(
+                "--duration-scale {}: must be in (0, 1]",
+                self.duration_scale
+            ));
+        }
+        Ok(RunOptions {
+            dt: self.dt,
+            duration_scale: self.duration_scale,
+            ..RunOptions::default()
+        })
+    }
+}
+
+fn load_arm(path: Option<&Path>) -> Result<ArmModel, String> {
+    match path {
+        Some(p) => ArmModel::load(p),
+        None => ArmModel::bundled(),
+    }
+    .map_err(|e| e.to_string())
+}
+
+/// `armsim model`: the arm as JSON (SI units, angles in degrees where named).
+fn model_json(arm: &ArmModel) -> serde_json::Value {
+    let t0 = arm.theta0();
+    let muscles: Vec<_> = arm
+        .muscles()
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            json!({
+                "name": m.name,
+                "group": match m.group { MuscleGroup::Flexor => "flexor", MuscleGroup::Extensor => "extensor" },
+                "pcsa_m2": m.pcsa_m2,
+                "l_opt_m": m.l_opt_m,
+                "c_sh": m.c_sh,
+                "length_at_88_deg_m": arm.muscle_length(i, t0),
+                "moment_arm_at_88_deg_m": arm.moment_arm(i, t0),
+            })
+        })
+        .collect();
+    let la = &arm.data().lower_arm;
+    let (p, n) = arm.axis();
+    let com = nalgebra::Vector3::from(la.com_m) - p;
+    let caps = arm.capacities(CO_CONTRACTION_EXTENSOR);
+    // SPEC §4 note: the elbow's intrinsic stiffness and damping at 88° with the
+    // co-contraction activations, from the muscle law (no joint spring).
+    let ss = arm.small_signal(t0, caps.c_f, caps.c_e);
+    json!({
+        "reference_flexion_deg": t0.to_degrees(),
+        "muscles": muscles,
+        "lower_arm": {
+            "body": "rigid (ulna, radius, hand)",
+            "mass_kg": la.mass_kg,
+            "com_distance_from_axis_m": (com - n * n.dot(&com)).norm(),
+            "inertia_about_elbow_axis_kgm2": arm.lower_arm_inertia(false),
+            "hand_mass_kg": la.hand_mass.mass_kg,
+            "mass_with_hand_mass_kg": la.mass_kg + la.hand_mass.mass_kg,
+            "inertia_about_elbow_axis_with_hand_mass_kgm2": arm.lower_arm_inertia(true),
+        },
+        "joint": {
+            "type": "revolute",
+            "axis_point_m": [p.x, p.y, p.z],
+            "axis_direction": [n.x, n.y, n.z],
+            "neutral_angle_deg": t0.to_degrees(),
+            "range_deg": JOINT_RANGE_DEG,
+            "stiffness_nm_per_rad": JOINT_STIFFNESS,
+            "stiffness_outside_range_nm_per_rad": JOINT_STIFFNESS_OUTSIDE,
+        },
+        "capacities": {
+            "angle_deg": caps.theta0.to_degrees(),
+            "m_f_nm": caps.m_f,
+            "m_e_nm": caps.m_e,
+            "cocontraction_extensor": caps.c_e,
+            "cocontraction_flexor_balanced": caps.c_f,
+        },
+        "small_signal_at_88_deg": {
+            "flexor_activation": ss.flexor_activation,
+            "extensor_activation": ss.extensor_activation,
+            "muscle_stiffness_nm_per_rad": ss.stiffness,
+            "damping_flexing_nms_per_rad": ss.damping_flexing,
+            "damping_extending_nms_per_rad": ss.damping_extending,
+        },
+    })
+}
+
+/// Parses `1-25`, `3`, `1,5-13,20` into ids (in order, without repeats).
+fn parse_sims(spec: &str) -> Result<Vec<u32>, String> {
+    let mut ids = Vec::new();
+    for part in spec.split(',').map(str::trim) {
+        let bad = || format!("--sims {spec:?}: {part:?} is not an id or a range like 1-25");
+        let (a, b) = match part.split_once('-') {
+            Some((a, b)) => (a.trim(), b.trim()),
+            None => (part, part),
+        };
+        let a: u32 = a.parse().map_err(|_| bad())?;
+        let b: u32 = b.parse().map_err(|_| bad())?;
+        if a > b {
+            return Err(format!("--sims {spec:?}: range {part:?} is empty"));
+        }
+        for id in a..=b {
+            if !ids.contains(&id) {
+                ids.push(id);
+            }
+        }
+    }
+    Ok(ids)
+}
+
+/// Fails before running anything if an id does not exist or is not implemented.
+fn check_runnable(id: u32) -> Result<(), String> {
+    match scenario::lookup(id) {
+        None => Err(ScenarioError::NoSuchSimulation { id }.to_string()),
+        Some(s) => match s.kind {
+            Kind::ClosedLoop { issue } => Err(ScenarioError::NotImplemented {
+                id,
+                load_case: s.load_case,
+                issue,
+            }
+            .to_string()),
+            _ => Ok(()),
+        },
+    }
+}
+
+fn headline(r: &RunResult) -> String {
+    let keys = [
+        "neutral_angle_deg",
+        "passive_stiffness_nm_per_rad",
+        "max_flexion_moment_nm",
+        "max_extension_moment_nm",
+        "moment_at_90_nm",
+        "ratio_to_isometric",
+        "wall_time_s",
+        "steps",
+    ];
+    keys.iter()
+        .filter_map(|k| r.summary.get(*k).map(|v| format!("{k} = {v}")))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn cmd_run(arm: &ArmModel, id: u32, args: &RunArgs) -> Result<(), String> {
+    check_runnable(id)?;
+    let opts = args.options()?;
+    let r = scenario::run(arm, id, &opts).map_err(|e| e.to_string())?;
+    let dir = report::write_run(&args.out, &r).map_err(|e| e.to_string())?;
+    println!("simulation {id} ({}): {}", r.load_case, headline(&r));
+    println!("wrote {}", dir.display());
+    Ok(())
+}
+
+fn cmd_matrix(
+    arm: &ArmModel,
+    sims: &str,
+    jobs: Option<usize>,
+    quiet: bool,
+    args: &RunArgs,
+) -> Result<(), String> {
+    let ids = parse_sims(sims)?;
+    for &id in &ids {
+        check_runnable(id)?;
+    }
+    let opts = args.options()?;
+    let threads = jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, ids.len().max(1));
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(ids.len() as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
+            .map_err(|e| e.to_string())?
+            .progress_chars("=> "),
+    );
+    let next = AtomicUsize::new(0);
+    let results = Mutex::new(Vec::new());
+    let failures = Mutex::new(Vec::new());
+    let started = Instant::now();
+    // Longest first, so the last worker is not left with a 6 s run at the end.
+    let mut order = ids.clone();
+    order.sort_by(|a, b| {
+        let d = |id: &u32| scenario::lookup(*id).map_or(0.0, |s| s.duration_s);
+        d(b).total_cmp(&d(a))
+    });
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&id) = order.get(k) else { break };
+                let outcome = scenario::run(arm, id, &opts)
+                    .map_err(|e| e.to_string())
+                    .and_then(|r| {
+                        report::write_run(&args.out, &r)
+                            .map(|_| r)
+                            .map_err(|e| e.to_string())
+                    });
+                match outcome {
+                    Ok(r) => {
+                        bar.set_message(format!("sim {id} done"));
+                        results.lock().unwrap_or_else(|e| e.into_inner()).push(r);
+                    }
+                    Err(msg) => {
+                        bar.println(format!("armsim: simulation {id}: {msg}"));
+                        failures
+                            .lock()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .push((id, msg));
+                    }
+                }
+                bar.inc(1);
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    let mut results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    results.sort_by_key(|r| r.id);
+    let failures = failures.into_inner().unwrap_or_else(|e| e.into_inner());
+    report::markdown::write_report(&args.out, &results, &failures, wall, threads)
+        .map_err(|e| e.to_string())?;
+    let simulated: f64 = results
+        .iter()
+        .filter_map(|r| r.summary.get("duration_s").and_then(|v| v.as_f64()))
+        .sum();
+    println!(
+        "{} simulations ({simulated:.2} s simulated) in {wall:.2} s wall on {threads} threads; wrote {}",
+        results.len(),
+        args.out.join("report.md").display()
+    );
+    if failures.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "{} of {} simulations failed: {}",
+            failures.len(),
+            ids.len(),
+            failures
+                .iter()
+                .map(|(id, _)| id.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = load_arm(cli.arm.as_deref()).and_then(|arm| match &cli.command {
+        Command::Model => serde_json::to_string_pretty(&model_json(&arm))
+            .map(|s| println!("{s}"))
+            .map_err(|e| e.to_string()),
+        Command::Run { id, common } => cmd_run(&arm, *id, common),
+        Command::Matrix {
+            sims,
+            jobs,
+            quiet,
+            common,
+        } => cmd_matrix(&arm, sims, *jobs, *quiet, common),
+    });
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(msg) => {
+            // One line: the messages of solver::arm and solver::fe have none inside.
+            eprintln!("armsim: {}", msg.replace('\n', " "));
+            ExitCode::FAILURE
+        }
+    }
+}

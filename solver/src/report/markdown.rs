@@ -1,0 +1,289 @@
+//! `results/report.md`: the figures of simulations 1–25 next to the paper's targets.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::Value;
+
+use super::plot::{self, Plot, Series};
+use super::{write_atomic, ReportError};
+use crate::arm::MuscleGroup;
+use crate::scenario::{quasi_static_curve, Contraction, Kind, RunResult};
+
+/// Paper targets (SPEC §7, `paper_tables.json` `calibration_targets`).
+pub const TARGET_FLEXION: (f64, f64) = (68.8, 100.0);
+pub const TARGET_EXTENSION: (f64, f64) = (38.6, 90.0);
+
+/// A "+" marker at (angle, moment) drawn as one polyline (a line series of one point
+/// would draw nothing).
+fn cross(x: f64, y: f64) -> Vec<(f64, f64)> {
+    let (dx, dy) = (1.5, 1.5);
+    vec![(x - dx, y), (x + dx, y), (x, y), (x, y + dy), (x, y - dy)]
+}
+
+fn num(r: &RunResult, key: &str) -> Option<f64> {
+    r.summary.get(key).and_then(Value::as_f64)
+}
+
+fn fmt(x: Option<f64>, digits: usize) -> String {
+    x.map_or("—".into(), |v| format!("{v:.digits$}"))
+}
+
+/// Writes the figures (PNG, beside the report) and `report.md` into `out`.
+/// `failures` lists the simulations that did not run, with their message.
+pub fn write_report(
+    out: &Path,
+    results: &[RunResult],
+    failures: &[(u32, String)],
+    total_wall_s: f64,
+    threads: usize,
+) -> Result<(), ReportError> {
+    let mut md = String::new();
+    let _ = writeln!(md, "# armsim: simulations of Table 3\n");
+    let _ = writeln!(
+        md,
+        "Open-loop simulations on the FE arm (rigid lower arm, revolute elbow, 12 Hill muscles), \
+         written by `armsim matrix`. Per simulation: `sim<id>/timeseries.csv`, `summary.json`, `plot.png`. \
+         Definitions: `docs/armsim.md`.\n"
+    );
+    let steps: u64 = results
+        .iter()
+        .filter_map(|r| r.summary.get("steps").and_then(Value::as_u64))
+        .sum();
+    let sim_time: f64 = results.iter().filter_map(|r| num(r, "duration_s")).sum();
+    let _ = writeln!(
+        md,
+        "{} simulations, {:.2} s simulated, {steps} explicit steps, wall time {total_wall_s:.2} s on {threads} threads.\n",
+        results.len(),
+        sim_time
+    );
+    if !failures.is_empty() {
+        let _ = writeln!(md, "## Failed\n");
+        for (id, msg) in failures {
+            let _ = writeln!(md, "- simulation {id}: {msg}");
+        }
+        md.push('\n');
+    }
+
+    // --- passive ------------------------------------------------------------
+    let passive: Vec<&RunResult> = results
+        .iter()
+        .filter(|r| matches!(r.kind, Kind::Passive { .. }))
+        .collect();
+    if !passive.is_empty() {
+        let mut series = Vec::new();
+        for r in &passive {
+            let deg: Vec<f64> = r.trace.angle.iter().map(|a| a.to_degrees()).collect();
+            series.push(Series::new(
+                format!("sim {}", r.id),
+                deg.into_iter()
+                    .zip(r.trace.moment.iter().cloned())
+                    .collect(),
+            ));
+        }
+        plot::write_png(
+            &out.join("passive_moment_angle.png"),
+            &Plot {
+                title: "passive elbow moment (sims 1–4, both directions of motion)".into(),
+                x_label: "elbow flexion angle [deg]".into(),
+                y_label: "elbow moment [N m] (flexion +)".into(),
+                series,
+            },
+        )?;
+        let _ = writeln!(
+            md,
+            "## Passive (simulations 1–4)\n\n![passive](passive_moment_angle.png)\n"
+        );
+        let _ = writeln!(
+            md,
+            "| sim | load case | neutral angle (deg) | passive stiffness (N m/rad) | static-law estimate (N m/rad) | moment at turn (N m) | rate-dependent part (N m) | wall (s) |\n|---|---|---|---|---|---|---|---|"
+        );
+        for r in &passive {
+            let neutral = match num(r, "neutral_angle_deg") {
+                Some(x) => format!("{x:.2}"),
+                None => format!(
+                    "not reached (stiffness at {} deg)",
+                    fmt(num(r, "stiffness_angle_deg"), 0)
+                ),
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {neutral} | {} | {} | {} | {} | {} |",
+                r.id,
+                r.load_case,
+                fmt(num(r, "passive_stiffness_nm_per_rad"), 3),
+                fmt(num(r, "passive_stiffness_arm_model_nm_per_rad"), 3),
+                fmt(num(r, "moment_at_turn_nm"), 3),
+                fmt(num(r, "rate_dependent_moment_nm"), 4),
+                fmt(num(r, "wall_time_s"), 2)
+            );
+        }
+        let _ = writeln!(
+            md,
+            "\nThe paper gives no passive numbers; the joint spring alone is 0.6 N m/rad inside 25°–130° and 60 N m/rad beyond (SPEC §6).\n"
+        );
+        // Quasi-static curves, for the hysteresis.
+        let mut qs = Vec::new();
+        for r in &passive {
+            let c = quasi_static_curve(&r.trace);
+            qs.push(Series::new(
+                format!("sim {} (mean of both ways)", r.id),
+                c.iter().map(|p| (p.0, p.1)).collect(),
+            ));
+        }
+        plot::write_png(
+            &out.join("passive_quasi_static.png"),
+            &Plot {
+                title: "passive moment, mean of outbound and return".into(),
+                x_label: "elbow flexion angle [deg]".into(),
+                y_label: "elbow moment [N m] (flexion +)".into(),
+                series: qs,
+            },
+        )?;
+        let _ = writeln!(md, "![passive quasi-static](passive_quasi_static.png)\n");
+    }
+
+    // --- isometric ------------------------------------------------------------
+    let mut iso: Vec<&RunResult> = results
+        .iter()
+        .filter(|r| matches!(r.kind, Kind::Isometric { .. }))
+        .collect();
+    iso.sort_by(|a, b| {
+        num(a, "angle_deg")
+            .unwrap_or(0.0)
+            .total_cmp(&num(b, "angle_deg").unwrap_or(0.0))
+    });
+    if !iso.is_empty() {
+        let pts = |key: &str| -> Vec<(f64, f64)> {
+            iso.iter()
+                .filter_map(|r| Some((num(r, "angle_deg")?, num(r, key)?)))
+                .collect()
+        };
+        plot::write_png(
+            &out.join("isometric_moment_angle.png"),
+            &Plot {
+                title: "maximum isometric active moment (sims 5–13)".into(),
+                x_label: "elbow flexion angle [deg]".into(),
+                y_label: "moment [N m]".into(),
+                series: vec![
+                    Series::new("flexion (FE)", pts("max_flexion_moment_nm")),
+                    Series::new("extension (FE)", pts("max_extension_moment_nm")),
+                    Series::new(
+                        "flexion (static law, arm model)",
+                        pts("arm_model_flexion_capacity_nm"),
+                    ),
+                    Series::new(
+                        "extension (static law, arm model)",
+                        pts("arm_model_extension_capacity_nm"),
+                    ),
+                    Series::new(
+                        "paper: flexion 68.8 N m at 100°",
+                        cross(TARGET_FLEXION.1, TARGET_FLEXION.0),
+                    ),
+                    Series::new(
+                        "paper: extension 38.6 N m at 90°",
+                        cross(TARGET_EXTENSION.1, TARGET_EXTENSION.0),
+                    ),
+                ],
+            },
+        )?;
+        let _ = writeln!(
+            md,
+            "## Isometric (simulations 5–13)\n\n![isometric](isometric_moment_angle.png)\n"
+        );
+        let _ = writeln!(
+            md,
+            "| sim | angle (deg) | flexion (N m) | extension (N m) | passive (N m) | paper target | wall (s) |\n|---|---|---|---|---|---|---|"
+        );
+        for r in &iso {
+            let a = num(r, "angle_deg").unwrap_or(f64::NAN);
+            let target = if a == TARGET_FLEXION.1 {
+                format!("flexion {} N m (±5 %)", TARGET_FLEXION.0)
+            } else if a == TARGET_EXTENSION.1 {
+                format!("extension {} N m (±5 %)", TARGET_EXTENSION.0)
+            } else {
+                String::new()
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {a:.0} | {} | {} | {} | {target} | {} |",
+                r.id,
+                fmt(num(r, "max_flexion_moment_nm"), 2),
+                fmt(num(r, "max_extension_moment_nm"), 2),
+                fmt(num(r, "passive_moment_nm"), 3),
+                fmt(num(r, "wall_time_s"), 2)
+            );
+        }
+        let peak = |key: &str| {
+            iso.iter()
+                .filter_map(|r| Some((num(r, "angle_deg")?, num(r, key)?)))
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+        };
+        if let (Some(f), Some(e)) = (
+            peak("max_flexion_moment_nm"),
+            peak("max_extension_moment_nm"),
+        ) {
+            let _ = writeln!(
+                md,
+                "\nPeaks over the 10° grid: flexion {:.2} N m at {:.0}° (paper {} N m at {}°), extension {:.2} N m at {:.0}° (paper {} N m at {}°; \
+                 the extension peak angle is the known gap of docs/arm-model.md).\n",
+                f.1, f.0, TARGET_FLEXION.0, TARGET_FLEXION.1, e.1, e.0, TARGET_EXTENSION.0, TARGET_EXTENSION.1
+            );
+        }
+    }
+
+    // --- isokinetic -------------------------------------------------------------
+    let kin: Vec<&RunResult> = results
+        .iter()
+        .filter(|r| matches!(r.kind, Kind::Isokinetic { .. }))
+        .collect();
+    if !kin.is_empty() {
+        let mut series = Vec::new();
+        for group in [MuscleGroup::Flexor, MuscleGroup::Extensor] {
+            for c in [Contraction::Concentric, Contraction::Eccentric] {
+                let mut pts: Vec<(f64, f64)> = kin
+                    .iter()
+                    .filter(|r| matches!(r.kind, Kind::Isokinetic { group: g, contraction: cc, .. } if g == group && cc == c))
+                    .filter_map(|r| Some((num(r, "speed_rad_per_s")?, num(r, "ratio_to_isometric")?)))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                pts.insert(0, (0.0, 1.0));
+                series.push(Series::new(format!("{group:?} {c:?}").to_lowercase(), pts));
+            }
+        }
+        plot::write_png(
+            &out.join("isokinetic_ratios.png"),
+            &Plot {
+                title: "isokinetic moment at 90° / isometric moment at 90° (sims 14–25)".into(),
+                x_label: "angular speed [rad/s]".into(),
+                y_label: "ratio to isometric".into(),
+                series,
+            },
+        )?;
+        let _ = writeln!(
+            md,
+            "## Isokinetic (simulations 14–25)\n\n![isokinetic](isokinetic_ratios.png)\n"
+        );
+        let _ = writeln!(
+            md,
+            "| sim | load case | moment at 90° (N m) | isometric at 90° (N m) | ratio | wall (s) |\n|---|---|---|---|---|---|"
+        );
+        for r in &kin {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} |",
+                r.id,
+                r.load_case,
+                fmt(num(r, "moment_at_90_nm"), 2),
+                fmt(num(r, "isometric_moment_at_90_nm"), 2),
+                fmt(num(r, "ratio_to_isometric"), 3),
+                fmt(num(r, "wall_time_s"), 2)
+            );
+        }
+        let _ = writeln!(
+            md,
+            "\nThe paper reports these only as curves; the expected ordering is eccentric > isometric > concentric (SPEC §3 force–velocity law).\n"
+        );
+    }
+    write_atomic(&out.join("report.md"), md.as_bytes())
+}

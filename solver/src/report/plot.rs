@@ -1,0 +1,243 @@
+//! PNG line plots with plotters (bitmap backend, pure Rust).
+//!
+//! Text is drawn with ab_glyph from DejaVu Sans, bundled in `solver/data/fonts/`
+//! (Bitstream Vera licence, `LICENSE-DejaVu.txt` beside it), so no system font
+//! library (fontconfig/freetype) is needed at build or run time.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use super::ReportError;
+
+/// One curve: a name for the legend and its (x, y) points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+impl Series {
+    pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            name: name.into(),
+            points,
+        }
+    }
+}
+
+/// A plot: title, axis labels, curves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plot {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+const FONT: &str = "sans-serif";
+static FONT_BYTES: &[u8] = include_bytes!("../../data/fonts/DejaVuSans.ttf");
+
+fn ensure_font() -> Result<(), String> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES)
+                .map_err(|_| "the bundled font DejaVuSans.ttf is not a valid font".to_string())
+        })
+        .clone()
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
+
+/// Axis range of the finite values with a 5 % margin (a flat series gets ±1).
+fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if lo > hi {
+        return None;
+    }
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 1.0 };
+    Some((lo - pad, hi + pad))
+}
+
+/// The corner whose box (35 % of the width, 30 % of the height) holds the fewest
+/// curve points, so the legend hides as little of the data as possible.
+fn legend_corner(p: &Plot, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    let (w, h) = (x1 - x0, y1 - y0);
+    let corners = [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ];
+    let count = |right: bool, upper: bool| {
+        p.series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|(x, y)| {
+                let in_x = if right {
+                    *x > x1 - 0.35 * w
+                } else {
+                    *x < x0 + 0.35 * w
+                };
+                let in_y = if upper {
+                    *y > y1 - 0.3 * h
+                } else {
+                    *y < y0 + 0.3 * h
+                };
+                in_x && in_y
+            })
+            .count()
+    };
+    corners
+        .into_iter()
+        .min_by_key(|(_, right, upper)| count(*right, *upper))
+        .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
+}
+
+fn draw(path: &Path, p: &Plot) -> Result<(), String> {
+    ensure_font()?;
+    let xs = p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0));
+    let ys = p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1));
+    let (Some((x0, x1)), Some((y0, y1))) = (range(xs), range(ys)) else {
+        return Err("nothing to plot (no finite points)".into());
+    };
+    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&p.title, (FONT, 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(65)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(&p.x_label)
+        .y_desc(&p.y_label)
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, s) in p.series.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                s.points
+                    .iter()
+                    .cloned()
+                    .filter(|q| q.0.is_finite() && q.1.is_finite()),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label(&s.name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 15))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(legend_corner(p, (x0, x1), (y0, y1)))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// Draws the plot into `path` atomically: plotters writes a temporary PNG beside
+/// it (same directory, `.png` so the encoder picks PNG), which is renamed over the
+/// target only once complete.
+pub fn write_png(path: &Path, p: &Plot) -> Result<(), ReportError> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = dir
+        .join(format!(
+            ".plot.tmp-{}-{:?}.png",
+            std::process::id(),
+            std::thread::current().id()
+        ))
+        // ThreadId's Debug form is `ThreadId(N)`: keep the file name plain.
+        .to_string_lossy()
+        .replace(['(', ')'], "");
+    let tmp = Path::new(&tmp);
+    let res = draw(tmp, p)
+        .map_err(|message| ReportError::Plot {
+            path: path.display().to_string(),
+            message,
+        })
+        .and_then(|()| {
+            std::fs::rename(tmp, path).map_err(|source| ReportError::Io {
+                path: path.display().to_string(),
+                source,
+            })
+        });
+    if res.is_err() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    res
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn writes_a_png_and_refuses_an_empty_plot() {
+        let d = std::env::temp_dir().join(format!("armsim-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = Plot {
+            title: "sim 1: passive flexion".into(),
+            x_label: "elbow flexion angle [deg]".into(),
+            y_label: "moment [N m]".into(),
+            series: vec![Series::new(
+                "moment",
+                (0..100)
+                    .map(|i| (i as f64, (i as f64 / 10.0).sin()))
+                    .collect(),
+            )],
+        };
+        let path = d.join("plot.png");
+        write_png(&path, &p).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
+        assert!(
+            bytes.len() > 5000,
+            "a 1000x650 plot with text: {} bytes",
+            bytes.len()
+        );
+        let empty = Plot {
+            series: vec![Series::new("none", vec![(f64::NAN, 1.0)])],
+            ..p
+        };
+        let e = write_png(&d.join("empty.png"), &empty)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("nothing to plot"), "{e}");
+        assert!(!d.join("empty.png").exists());
+        let leftovers = std::fs::read_dir(&d)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+            .count();
+        assert_eq!(leftovers, 0);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

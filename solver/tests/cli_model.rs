@@ -1,0 +1,228 @@
+//! `armsim model` and the CLI's error handling, through the built binary.
+//! Expected values come from the paper (Table 1, the 324 / 760 kg cm² inertias,
+//! read from `../shared/data/paper_tables.json`) and from SPEC §4.3's formula for the
+//! balanced co-contraction, not from the code under test.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn armsim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_armsim"))
+        .args(args)
+        .output()
+        .expect("armsim runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn paper() -> Value {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/paper_tables.json");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} — these tests need ../shared/data", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("armsim-cli-model-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn model_describes_the_arm_against_the_paper() {
+    let o = armsim(&["model"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m: Value = serde_json::from_slice(&o.stdout).expect("model prints JSON");
+    let muscles = m["muscles"].as_array().unwrap();
+    let t = paper();
+    let rows = t["muscles"]["rows"].as_array().unwrap();
+    assert_eq!(muscles.len(), rows.len());
+    for (mu, row) in muscles.iter().zip(rows) {
+        // Table 1 columns: name, group, origin, insertion, pcsa_mm2, element_length_mm, l_opt_mm, c_sh.
+        assert_eq!(mu["name"], row[0]);
+        assert_eq!(mu["group"], row[1]);
+        assert!((mu["pcsa_m2"].as_f64().unwrap() - row[4].as_f64().unwrap() * 1e-6).abs() < 1e-12);
+        assert!((mu["l_opt_m"].as_f64().unwrap() - row[6].as_f64().unwrap() * 1e-3).abs() < 1e-12);
+        // Issue 4: each element length at 88° within 5 mm of Table 1.
+        let l = mu["length_at_88_deg_m"].as_f64().unwrap();
+        assert!(
+            (l - row[5].as_f64().unwrap() * 1e-3).abs() < 5e-3,
+            "{}: {l}",
+            row[0]
+        );
+        // Flexors have positive moment arms, extensors negative (SPEC §2 sign).
+        let r = mu["moment_arm_at_88_deg_m"].as_f64().unwrap();
+        assert_eq!(r > 0.0, row[1] == "flexor", "{}: r = {r}", row[0]);
+        assert!(r.abs() > 0.005 && r.abs() < 0.1, "{}: r = {r}", row[0]);
+    }
+    let la = &m["lower_arm"];
+    let inertia = &t["inertia"];
+    let i0 = inertia["lower_arm_about_elbow_original_kg_cm2"]
+        .as_f64()
+        .unwrap()
+        * 1e-4;
+    let i1 = inertia["lower_arm_about_elbow_with_added_mass_kg_cm2"]
+        .as_f64()
+        .unwrap()
+        * 1e-4;
+    assert!((la["inertia_about_elbow_axis_kgm2"].as_f64().unwrap() - i0).abs() < 1e-6);
+    assert!(
+        (la["inertia_about_elbow_axis_with_hand_mass_kgm2"]
+            .as_f64()
+            .unwrap()
+            - i1)
+            .abs()
+            < 1e-6
+    );
+    assert_eq!(
+        la["hand_mass_kg"].as_f64(),
+        inertia["added_hand_mass_kg"].as_f64()
+    );
+    let j = &m["joint"];
+    let pj = &t["elbow_revolute_joint"];
+    assert_eq!(j["type"], "revolute");
+    assert_eq!(
+        j["stiffness_nm_per_rad"].as_f64(),
+        pj["stiffness_nm_per_rad"].as_f64()
+    );
+    assert_eq!(
+        j["stiffness_outside_range_nm_per_rad"].as_f64(),
+        pj["stiffness_outside_range_nm_per_rad"].as_f64()
+    );
+    assert_eq!(j["range_deg"][0].as_f64(), pj["range_deg"][0].as_f64());
+    assert_eq!(j["range_deg"][1].as_f64(), pj["range_deg"][1].as_f64());
+    assert_eq!(
+        j["neutral_angle_deg"].as_f64(),
+        pj["initial_flexion_deg"].as_f64()
+    );
+    let c = &m["capacities"];
+    let (mf, me) = (c["m_f_nm"].as_f64().unwrap(), c["m_e_nm"].as_f64().unwrap());
+    // Capacities near the paper's calibration (68.8 N m peak flexion, 38.6 extension).
+    assert!(
+        mf > 55.0 && mf < 75.0 && me > 30.0 && me < 45.0,
+        "{mf} {me}"
+    );
+    // SPEC §4.3: c_f balances c_e at 88°: c_f·M_f = c_e·M_e.
+    let (ce, cf) = (
+        c["cocontraction_extensor"].as_f64().unwrap(),
+        c["cocontraction_flexor_balanced"].as_f64().unwrap(),
+    );
+    assert_eq!(ce, 0.05);
+    assert!((cf * mf - ce * me).abs() < 1e-12);
+    // SPEC §4 note: intrinsic damping of a few N m s/rad at the co-contraction
+    // activations (≥ 3 N m s/rad needed for a positive phase margin).
+    let ss = &m["small_signal_at_88_deg"];
+    assert_eq!(ss["flexor_activation"].as_f64(), Some(cf));
+    for k in [
+        "damping_flexing_nms_per_rad",
+        "damping_extending_nms_per_rad",
+    ] {
+        let b = ss[k].as_f64().unwrap();
+        assert!(b > 1.0 && b < 20.0, "{k} = {b}");
+    }
+    // The paper's ≈ 0.029.
+    assert!((cf - 0.029).abs() < 0.002, "{cf}");
+}
+
+#[test]
+fn help_on_every_command() {
+    for args in [
+        &["--help"][..],
+        &["model", "--help"],
+        &["run", "--help"],
+        &["matrix", "--help"],
+    ] {
+        let o = armsim(args);
+        assert!(o.status.success(), "{args:?}");
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(out.contains("Usage: armsim"), "{args:?}: {out}");
+    }
+}
+
+#[test]
+fn bad_simulation_ids_are_clear_one_line_errors() {
+    for (id, msg) in [
+        (
+            "99",
+            "armsim: simulation 99 does not exist (Table 3 has 1–34)\n",
+        ),
+        (
+            "0",
+            "armsim: simulation 0 does not exist (Table 3 has 1–34)\n",
+        ),
+    ] {
+        let o = armsim(&["run", id]);
+        assert!(!o.status.success());
+        assert_eq!(stderr(&o), msg);
+    }
+    let o = armsim(&["run", "27"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.starts_with("armsim: simulation 27")
+            && e.contains("not implemented")
+            && e.contains("issue 5"),
+        "{e}"
+    );
+    assert_eq!(e.lines().count(), 1, "{e}");
+    // Not a number: clap's usage error (exit code 2).
+    let o = armsim(&["run", "ten"]);
+    assert_eq!(o.status.code(), Some(2));
+    // Matrix: the whole list is checked before anything runs.
+    let d = tmp("matrix-bad");
+    let out = d.join("results");
+    let o = armsim(&["matrix", "--sims", "1-30", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("simulation 26"), "{}", stderr(&o));
+    assert!(
+        !out.exists(),
+        "nothing may be written before the list is valid"
+    );
+    let o = armsim(&["matrix", "--sims", "5-x"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--sims"), "{}", stderr(&o));
+}
+
+#[test]
+fn arm_option_loads_another_file_and_names_file_and_field_on_error() {
+    let d = tmp("arm");
+    let bundled = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/arm.json");
+    let mut arm: Value = serde_json::from_str(&std::fs::read_to_string(&bundled).unwrap()).unwrap();
+    // A valid edit is used: halve one PCSA, and `model` reports it.
+    let pcsa = arm["muscles"][0]["pcsa_m2"].as_f64().unwrap();
+    arm["muscles"][0]["pcsa_m2"] = Value::from(0.5 * pcsa);
+    let ok = d.join("half.json");
+    std::fs::write(&ok, serde_json::to_string(&arm).unwrap()).unwrap();
+    let o = armsim(&["--arm", ok.to_str().unwrap(), "model"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(m["muscles"][0]["pcsa_m2"].as_f64(), Some(0.5 * pcsa));
+    // An invalid value: the error names the file and the field.
+    arm["muscles"][3]["l_opt_m"] = Value::from(-0.1);
+    let bad = d.join("bad.json");
+    std::fs::write(&bad, serde_json::to_string(&arm).unwrap()).unwrap();
+    let o = armsim(&["model", "--arm", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("bad.json") && e.contains("muscles[3].l_opt_m"),
+        "{e}"
+    );
+    assert_eq!(e.lines().count(), 1);
+    // Malformed JSON and a missing file.
+    let broken = d.join("broken.json");
+    std::fs::write(&broken, "{\"format\": ").unwrap();
+    let o = armsim(&["run", "1", "--arm", broken.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("broken.json"), "{}", stderr(&o));
+    let o = armsim(&["model", "--arm", d.join("missing.json").to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("missing.json"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&d);
+}

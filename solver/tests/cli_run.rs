@@ -1,0 +1,161 @@
+//! `armsim run` and `armsim matrix` through the built binary: the files they write
+//! and the summary keys of issue 4.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn armsim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_armsim"))
+        .args(args)
+        .output()
+        .expect("armsim runs")
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("armsim-cli-run-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn summary(dir: &Path) -> serde_json::Map<String, Value> {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+fn is_png(p: &Path) -> bool {
+    std::fs::read(p)
+        .map(|b| b.starts_with(b"\x89PNG\r\n\x1a\n"))
+        .unwrap_or(false)
+}
+
+#[test]
+fn run_writes_timeseries_summary_and_plot() {
+    let d = tmp("one");
+    let out = d.join("results");
+    let o = armsim(&["run", "9", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = out.join("sim9");
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for col in [
+        "time_s",
+        "elbow_angle_deg",
+        "elbow_angular_velocity_rad_per_s",
+        "elbow_moment_nm",
+        "flexor_activation",
+        "extensor_activation",
+        "force_biceps_long_n",
+        "force_triceps_medial_3_n",
+    ] {
+        assert!(header.contains(&col), "{col} missing from {header:?}");
+    }
+    // 0.8 s sampled every ms; every row as wide as the header, all numbers.
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 800);
+    for r in &rows {
+        let vals: Vec<f64> = r.split(',').map(|x| x.parse().expect("a number")).collect();
+        assert_eq!(vals.len(), header.len());
+    }
+    let s = summary(&dir);
+    for key in [
+        "max_flexion_moment_nm",
+        "max_extension_moment_nm",
+        "wall_time_s",
+        "steps",
+    ] {
+        assert!(s.get(key).and_then(Value::as_f64).is_some(), "{key}");
+    }
+    // 0.8 s at the default 0.1 ms step.
+    assert_eq!(s["steps"].as_u64(), Some(8000));
+    assert!(is_png(&dir.join("plot.png")));
+    // No temporary files left behind.
+    let tmp_left = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .any(|e| e.file_name().to_string_lossy().contains(".tmp-"));
+    assert!(!tmp_left);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn summary_keys_of_each_kind() {
+    let d = tmp("kinds");
+    let out = d.join("results");
+    // Short variants (a quarter of Table 3's durations) keep this fast.
+    let o = armsim(&[
+        "matrix",
+        "--sims",
+        "1,2,10,16,25",
+        "--duration-scale",
+        "0.5",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for id in [1, 2] {
+        let s = summary(&out.join(format!("sim{id}")));
+        assert!(s.contains_key("neutral_angle_deg"), "sim {id}");
+        assert!(
+            s["passive_stiffness_nm_per_rad"].as_f64().is_some(),
+            "sim {id}"
+        );
+    }
+    let s = summary(&out.join("sim10"));
+    assert!(s["max_flexion_moment_nm"].as_f64().unwrap() > 0.0);
+    for id in [16, 25] {
+        let s = summary(&out.join(format!("sim{id}")));
+        assert!(s["moment_at_90_nm"].as_f64().unwrap() > 0.0, "sim {id}");
+        assert!(s["ratio_to_isometric"].as_f64().unwrap() > 0.0, "sim {id}");
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for fig in [
+        "passive_moment_angle.png",
+        "isometric_moment_angle.png",
+        "isokinetic_ratios.png",
+    ] {
+        assert!(report.contains(fig), "{fig}");
+        assert!(is_png(&out.join(fig)), "{fig}");
+    }
+    assert!(
+        report.contains("68.8"),
+        "the paper's target is in the table"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn unwritable_output_is_a_clear_error() {
+    let d = tmp("unwritable");
+    // `--out` is a file: the directory cannot be created.
+    let file = d.join("a_file");
+    std::fs::write(&file, "x").unwrap();
+    let o = armsim(&[
+        "run",
+        "5",
+        "--out",
+        file.to_str().unwrap(),
+        "--duration-scale",
+        "0.1",
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.starts_with("armsim: ") && e.contains("a_file"), "{e}");
+    let o = armsim(&["run", "5", "--dt", "0"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--dt"));
+    // A duration shorter than two samples is an error, not a panic.
+    let o = armsim(&[
+        "run",
+        "5",
+        "--duration-scale",
+        "0.0001",
+        "--out",
+        d.join("r").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("shorter than two"));
+    let _ = std::fs::remove_dir_all(&d);
+}
