@@ -15,7 +15,7 @@ use nalgebra::{Matrix3, Vector3};
 use solver::fe::curve::Curve;
 use solver::fe::elements::hex8::{polar_rotation, Hex8};
 use solver::fe::materials::NeoHookean;
-use solver::fe::mesh;
+use solver::fe::{deck, mesh};
 use solver::fe::model::{Control, Element, Load, Material, Model, Motion, Node, RigidBody};
 use solver::fe::Simulation;
 
@@ -185,6 +185,10 @@ fn cantilever(divisions: [usize; 3], safety_factor: f64) -> (f64, f64, f64) {
         .map(|(j, k)| mesh::node_index(divisions, divisions[0], j, k))
         .collect();
     let y0: Vec<f64> = tip.iter().map(|&n| model.nodes[n].position.y).collect();
+    // Run the problem as a JSON deck, as a user would: the deck must carry the
+    // whole model (mesh, material, clamp, loads, control) unchanged.
+    let text = deck::to_string(&model);
+    let model = deck::from_str("cantilever.json", &text).expect("the written deck reads back");
     let mut sim = Simulation::new(&model).expect("valid model");
     let (mut times, mut tip_y) = (vec![0.0], vec![0.0]);
     let mut worst_balance: f64 = 0.0;
