@@ -15,9 +15,14 @@ or the targets change. What is solved for, and nothing else:
   (a) per element, how far its origin (or insertion) moves along the direction its
       rule names, so that the 88° element length equals Table 1's (`solve_origin`);
   (b) one number for the flexor group, the distal shift of the flexor insertions that
-      makes M_f(100°) = 68.8 N m (`calibrate_flexor_offset`).
-The extension capacity, the peak angles and the curve shapes are not fitted; the
-Rust tests (solver/tests/arm_calibration.rs) check them against the paper.
+      makes M_f(100°) = 68.8 N m (`calibrate_flexor_offset`);
+  (c) two numbers for the extensor group, the shift of the base of the triceps' 20 mm
+      rigid extension from MoBL's olecranon point towards the olecranon tip, split into
+      a component towards the ulna's long axis (which sets the peak angle: the peak of
+      M_e at 90°) and one proximally along the ulna (which sets the magnitude:
+      M_e(90°) = 38.6 N m) (`calibrate_triceps_base`).
+The flexion peak angle and all curve shapes are not fitted; the Rust tests
+(solver/tests/arm_calibration.rs) check them against the paper.
 """
 import json
 import math
@@ -49,6 +54,10 @@ POSTURE = {
 }
 THETA0_DEG = TABLES["elbow_revolute_joint"]["initial_flexion_deg"]  # 88
 TRICEPS_EXTENSION_M = 0.020  # SPEC §6: insertions 20 mm behind the olecranon
+# Calibrated (`calibrate_triceps_base`): where the base of that extension sits, as a
+# shift of MoBL's olecranon point (TRI·-P5) in the flexion plane of the ulna.
+TRICEPS_BASE_ANTERIOR_M = 0.0  # towards the ulna's long axis (forearm frame, ⟂ the ulna)
+TRICEPS_BASE_PROXIMAL_M = 0.0  # proximally along the ulna
 
 # OpenSim (x anterior, y up, z right) -> SPEC §2 (x anterior, y left, z up).
 C = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -349,14 +358,39 @@ def posterior_direction():
     return u if u[0] < 0 else -u
 
 
+def anterior_in_forearm():
+    """Unit vector ⟂ the forearm axis and ⟂ the flexion axis, towards the flexor
+    (anterior) side of the forearm; fixed to the lower arm (given at θ0). At 88° it
+    points up the humerus: from the posterior surface of the olecranon towards the
+    ulna's long axis, on which the olecranon tip lies."""
+    u = np.cross(AXIS, distal_along_forearm())
+    u = u - AXIS * (AXIS @ u)
+    u /= np.linalg.norm(u)
+    h = SHOULDER - ELBOW_C
+    return u if u @ h > 0 else -u
+
+
+def triceps_base_shift():
+    """CALIBRATED shift of the base of the rigid extension, from MoBL's olecranon point
+    (TRI·-P5, on the posterior surface of the olecranon, 21 mm distal of the axis at
+    90°) towards the olecranon tip: the triceps tendon wraps over the olecranon when
+    the elbow flexes (MoBL's TRI cylinder), so the effective insertion of a straight
+    element is where the tendon leaves the bone, near the tip, at about the axis level
+    at 90°. Fixed to the ulna."""
+    return TRICEPS_BASE_ANTERIOR_M * anterior_in_forearm() - TRICEPS_BASE_PROXIMAL_M * distal_along_forearm()
+
+
 def triceps_extension(points):
     """SPEC §6: the insertion sits 20 mm behind the olecranon — the paper's rigid
     extension, fixed to the ulna, which lengthens the lever arm. "Behind" is taken in
     the 88° posture: posterior, ⟂ the humerus (the triceps' line of action) and ⟂ the
-    flexion axis, the direction in which an offset lengthens the lever arm most."""
+    flexion axis, the direction in which an offset lengthens the lever arm most. Its
+    base is MoBL's olecranon point moved towards the olecranon tip
+    (`triceps_base_shift`, calibrated)."""
     pts = [dict(p) for p in points]
-    pts[-1] = dict(pts[-1], position=pts[-1]["position"] + TRICEPS_EXTENSION_M * posterior_direction(),
-                   label=pts[-1]["label"] + " +20 mm extension")
+    base = pts[-1]["position"] + triceps_base_shift()
+    pts[-1] = dict(pts[-1], position=base + TRICEPS_EXTENSION_M * posterior_direction(),
+                   label=pts[-1]["label"] + " at the olecranon tip +20 mm extension")
     return pts
 
 
@@ -364,23 +398,48 @@ def triceps_extension(points):
 # -> (TRI wrap cylinder) -> P5 (olecranon). A via point on the bone is a contact: it
 # belongs in a straight-line path only where the line would otherwise pass through the
 # bone. With the 20 mm extension the line from P3 to the insertion passes behind P4
-# (P4 on the axis side) over the whole passive range, so P4 is dropped
-# (`via_point_out_of_contact`). MoBL's TRI cylinder is reported, not used: above the
+# (P4 on the axis side) from 50° to 140° (every angle of simulations 5-25 and the
+# passive flexion of 1 and 3), so P4 is dropped (`via_point_out_of_contact`). A
+# fixed via point would hold the line on the bone at every angle, also where the
+# tendon lifts off it; the FE element has no conditional via points. Below the angle
+# `via_point_contact_below_deg` returns (only the passive extension of simulations 2
+# and 4, at minimum activation, goes there) the straight line passes in front of P4,
+# through the posterior distal humerus, where the tendon would wrap over the bone;
+# this is recorded in `changes`. MoBL's TRI cylinder is reported, not used: above the
 # angle `tri_wrap_contact_deg` returns, OpenSim would wrap the tendon over it, which a
 # straight element (like the paper's) does not do.
 TRI_WRAP = MOBL["wrap_objects_used_by_these_muscles"]["TRI"]
 PASSIVE_RANGE_DEG = (25.0, 140.0)  # SPEC §7, simulations 1-4
+CONTACT_CHECK_RANGE_DEG = (50.0, 140.0)  # SPEC §7: sims 5-25 (50°…130°) and the passive flexion to 140°
+
+
+def via_point_depth(points, k, deg):
+    """Signed distance (m) by which path point k lies on the far side of the straight
+    line from point k−1 to point k+1, away from the elbow axis (> 0: the line passes
+    between the point and the axis, i.e. through the bone the point sits on)."""
+    pos = path_at(points, math.radians(deg))
+    a, p, b = pos[k - 1], pos[k], pos[k + 1]
+    u = (b - a) - AXIS * (AXIS @ (b - a))
+    n = np.cross(AXIS, u / np.linalg.norm(u))
+    dp, de = n @ (p - a), n @ (ELBOW_C - a)
+    return dp if de < 0 else -dp
 
 
 def via_point_out_of_contact(points, k):
     """True if path point k lies on the elbow-axis side of the straight line from
-    point k−1 to point k+1 at every θ of the passive range (checked every 0.5°)."""
-    for deg in np.arange(PASSIVE_RANGE_DEG[0], PASSIVE_RANGE_DEG[1] + 0.25, 0.5):
-        pos = path_at(points, math.radians(deg))
-        a, p, b = pos[k - 1], pos[k], pos[k + 1]
-        if (AXIS @ np.cross(b - a, p - a)) * (AXIS @ np.cross(b - a, ELBOW_C - a)) <= 0:
+    point k−1 to point k+1 at every θ of CONTACT_CHECK_RANGE_DEG (checked every 0.5°)."""
+    for deg in np.arange(CONTACT_CHECK_RANGE_DEG[0], CONTACT_CHECK_RANGE_DEG[1] + 0.25, 0.5):
+        if via_point_depth(points, k, deg) >= 0:
             return False
     return True
+
+
+def via_point_contact_below_deg(points, k):
+    """The highest θ (0.5° steps) of the passive range at which the straight line
+    passes through path point k's bone, or None."""
+    hits = [deg for deg in np.arange(PASSIVE_RANGE_DEG[0], PASSIVE_RANGE_DEG[1] + 0.25, 0.5)
+            if via_point_depth(points, k, deg) >= 0]
+    return float(max(hits)) if hits else None
 
 
 def xyz_body_fixed(angles):
@@ -437,22 +496,34 @@ def flexor_offset(points, d):
     return pts
 
 
-def build_elements():
+def build_elements(group=None):
     elements = []
     for name, up, rule in ELEMENTS:
         row = TABLE1[name]
+        if group is not None and row["group"] != group:
+            continue
         pts, dropped = upstream_points(up)
         raw_len = path_length(pts)
         changes = [f"ConditionalPathPoint {d} dropped (inactive at 88°)" for d in dropped]
         if row["group"] == "extensor":
             pts = triceps_extension(pts)
-            changes.append("insertion moved 20.0 mm posteriorly (⟂ humerus, in the flexion plane, at 88°) "
-                           "behind the olecranon: SPEC §6 rigid extension")
+            changes.append(f"insertion: MoBL's olecranon point moved towards the olecranon tip, "
+                           f"{TRICEPS_BASE_ANTERIOR_M * 1000:.2f} mm towards the ulna's long axis and "
+                           f"{TRICEPS_BASE_PROXIMAL_M * 1000:.2f} mm proximally along the ulna (calibration of the "
+                           "extension capacity: effective insertion of the tendon that wraps over the olecranon), "
+                           f"then {TRICEPS_EXTENSION_M * 1000:.1f} mm posteriorly (⟂ humerus, in the flexion plane, "
+                           "at 88°): SPEC §6 rigid extension")
             k = next((i for i, p in enumerate(pts) if p["label"].endswith("-P4")), None)
             if k is not None and k == len(pts) - 2 and via_point_out_of_contact(pts, k):
+                below = via_point_contact_below_deg(pts, k)
+                note = "" if below is None else (
+                    f"; up to {below:.1f}° the line passes in front of it, through the posterior distal "
+                    f"humerus ({via_point_depth(pts, k, PASSIVE_RANGE_DEG[0]) * 1000:.1f} mm at "
+                    f"{PASSIVE_RANGE_DEG[0]:.0f}°), where the tendon would wrap over the bone and the straight "
+                    "element does not")
                 changes.append(f"via point {pts[k]['label']} dropped: with the extension the line from "
                                f"{pts[k - 1]['label']} to the insertion passes behind it (no bone contact) from "
-                               f"{PASSIVE_RANGE_DEG[0]:.0f}° to {PASSIVE_RANGE_DEG[1]:.0f}°")
+                               f"{CONTACT_CHECK_RANGE_DEG[0]:.0f}° to {CONTACT_CHECK_RANGE_DEG[1]:.0f}°{note}")
                 pts = pts[:k] + pts[k + 1:]
             contact = tri_wrap_contact_deg(pts)
             if contact is not None:
@@ -525,7 +596,7 @@ def report(elements):
 
 # ---------------------------------------------------------------- calibration of the flexion capacity
 def calibrate_flexor_offset():
-    """CALIBRATION: the one fitted number. Table 1's PCSA and l_opt are kept, so with
+    """CALIBRATION: the one fitted number of the flexors. Table 1's PCSA and l_opt are kept, so with
     MoBL's flexor lever arms the flexion capacity peaks at 62 N m, 10% under the
     paper's 68.8 N m at 100°. The insertion (first lower-arm point) of every flexor is
     moved distally along the forearm by a common distance d, found by bisection so that
@@ -542,6 +613,53 @@ def calibrate_flexor_offset():
             hi = FLEXOR_OFFSET_M
     FLEXOR_OFFSET_M = round(0.5 * (lo + hi), 5)  # 0.01 mm: the precision that matters
     return FLEXOR_OFFSET_M
+
+
+# ---------------------------------------------------------------- calibration of the extension capacity
+def calibrate_triceps_base():
+    """CALIBRATION: two fitted numbers for two targets, the peak angle and the moment
+    of the extension capacity (paper: 38.6 N m at 90°). With the SPEC §6 extension
+    based at MoBL's olecranon point, which sits on the posterior surface of the
+    olecranon 21 mm distal of the axis at 90°, the lever is tilted and M_e peaks at
+    60°. The base is moved towards the olecranon tip by a (towards the ulna's long
+    axis, ⟂ the ulna), found by bisection so that dM_e/dθ = 0 at 90° (the peak), and
+    by p (proximally along the ulna), found by bisection so that M_e(90°) = 38.6 N m.
+    a sets the angle and p the magnitude, almost independently, so the two
+    bisections alternate until neither changes by 0.01 µm. Table 1's PCSA and l_opt
+    are kept; the origins are re-fitted to Table 1's 88° lengths in every evaluation
+    (`build_elements`)."""
+    global TRICEPS_BASE_ANTERIOR_M, TRICEPS_BASE_PROXIMAL_M
+    target = TABLES["calibration_targets"]["max_isometric_extension"]
+    t90 = math.radians(target["angle_deg"])
+    dt = math.radians(0.5)
+
+    def slope_and_moment():
+        els = build_elements("extensor")
+        m = lambda t: -group_moment(els, "extensor", t)  # noqa: E731
+        return m(t90 + dt) - m(t90 - dt), m(t90) - target["moment_nm"]
+
+    def bisect(name, lo, hi, which):
+        # which = 0: the slope at 90° (grows with a); 1: M_e(90°) − target (grows with p)
+        for _ in range(26):
+            globals()[name] = 0.5 * (lo + hi)
+            if slope_and_moment()[which] < 0:
+                lo = globals()[name]
+            else:
+                hi = globals()[name]
+        globals()[name] = 0.5 * (lo + hi)
+
+    TRICEPS_BASE_ANTERIOR_M = TRICEPS_BASE_PROXIMAL_M = 0.0
+    for _ in range(10):
+        before = (TRICEPS_BASE_ANTERIOR_M, TRICEPS_BASE_PROXIMAL_M)
+        bisect("TRICEPS_BASE_ANTERIOR_M", 0.0, 0.030, 0)
+        bisect("TRICEPS_BASE_PROXIMAL_M", -0.010, 0.010, 1)
+        if max(abs(x - y) for x, y in zip(before, (TRICEPS_BASE_ANTERIOR_M, TRICEPS_BASE_PROXIMAL_M))) < 1e-8:
+            break
+    else:
+        raise RuntimeError("triceps base calibration did not converge")
+    TRICEPS_BASE_ANTERIOR_M = round(TRICEPS_BASE_ANTERIOR_M, 5)  # 0.01 mm: the precision that matters
+    TRICEPS_BASE_PROXIMAL_M = round(TRICEPS_BASE_PROXIMAL_M, 5)
+    return TRICEPS_BASE_ANTERIOR_M, TRICEPS_BASE_PROXIMAL_M
 
 
 # ---------------------------------------------------------------- mass properties (SPEC §6)
@@ -607,6 +725,7 @@ def material_json(group):
 
 def arm_json():
     d = calibrate_flexor_offset()
+    ta, tp = calibrate_triceps_base()
     els = build_elements()
     h = SHOULDER - ELBOW_C
     a26 = GEOM["models"]["arm26"]
@@ -649,8 +768,13 @@ def arm_json():
                 ("the 12 Table 1 elements: per-element origin/insertion moves listed in muscles[].changes; "
                  "Table 1 PCSA, l_opt and C_sh kept"),
                 (f"flexion capacity calibration: every flexor's first lower-arm point moved {d * 1000:.2f} mm "
-                 "distally along the forearm (the single fitted number)"),
-                "triceps: 20 mm rigid extension behind the olecranon (SPEC §6); humeral via point P4 dropped (no contact)",
+                 "distally along the forearm (one fitted number)"),
+                (f"extension capacity calibration: the base of every triceps' rigid extension is MoBL's olecranon "
+                 f"point moved towards the olecranon tip, {ta * 1000:.2f} mm towards the ulna's long axis (sets the "
+                 f"peak at 90°) and {tp * 1000:.2f} mm proximally along the ulna (sets 38.6 N m at 90°): two "
+                 "fitted numbers"),
+                ("triceps: 20 mm rigid extension behind that point (SPEC §6); humeral via point P4 dropped (no "
+                 "contact from 50° to 140°)"),
                 "mass properties: SPEC §6 values, see lower_arm.source (MoBL's body masses are not used)",
             ],
         },
@@ -693,4 +817,6 @@ if __name__ == "__main__":
         print(f"{OUT} is up to date")
     else:
         OUT.write_text(text)
-        print(f"wrote {OUT}  (flexor offset {FLEXOR_OFFSET_M * 1000:.2f} mm)")
+        print(f"wrote {OUT}  (flexor offset {FLEXOR_OFFSET_M * 1000:.2f} mm, triceps base "
+              f"{TRICEPS_BASE_ANTERIOR_M * 1000:.2f} mm towards the ulna's axis, "
+              f"{TRICEPS_BASE_PROXIMAL_M * 1000:.2f} mm proximally)")

@@ -227,12 +227,11 @@ fn isometric_extension_at_90_deg_is_the_papers() {
     );
 }
 
-/// Known gap (docs/arm-model.md, "Extension peak"): with straight-line triceps, the
-/// SPEC's 20 mm extension behind MoBL's olecranon point and Table 1's wide C_sh
-/// (flat f_L), the extension moment peaks near 60°, not at 90° ± 10°. Kept as an
-/// ignored test so that the gap stays visible: `cargo test -- --ignored`.
+/// Calibration target (paper, SPEC §7): maximum isometric extension 38.6 N m at 90°;
+/// bands of the task: ±5% in moment, ±10° for the peak, peaked inside 50°…130°
+/// (docs/arm-model.md, "Extension capacity": the base of the triceps' rigid extension
+/// sits at the olecranon tip).
 #[test]
-#[ignore = "extension capacity peaks near 60° (see docs/arm-model.md, Extension peak)"]
 fn isometric_extension_peaks_where_the_paper_says() {
     let arm = arm();
     let (angle, moment) = target("max_isometric_extension");

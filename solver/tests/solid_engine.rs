@@ -15,9 +15,9 @@ use nalgebra::{Matrix3, Vector3};
 use solver::fe::curve::Curve;
 use solver::fe::elements::hex8::{polar_rotation, Hex8};
 use solver::fe::materials::NeoHookean;
-use solver::fe::{deck, mesh};
 use solver::fe::model::{Control, Element, Load, Material, Model, Motion, Node, RigidBody};
 use solver::fe::Simulation;
+use solver::fe::{deck, mesh};
 
 /// A model of one `mesh::block` of one Neo-Hookean material, the nodes with
 /// `clamp(X)` slaved to a fixed (or prescribed) rigid body.

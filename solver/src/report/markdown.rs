@@ -225,8 +225,7 @@ pub fn write_report(
         ) {
             let _ = writeln!(
                 md,
-                "\nPeaks over the 10° grid: flexion {:.2} N m at {:.0}° (paper {} N m at {}°), extension {:.2} N m at {:.0}° (paper {} N m at {}°; \
-                 the extension peak angle is the known gap of docs/arm-model.md).\n",
+                "\nPeaks over the 10° grid: flexion {:.2} N m at {:.0}° (paper {} N m at {}°), extension {:.2} N m at {:.0}° (paper {} N m at {}°).\n",
                 f.1, f.0, TARGET_FLEXION.0, TARGET_FLEXION.1, e.1, e.0, TARGET_EXTENSION.0, TARGET_EXTENSION.1
             );
         }

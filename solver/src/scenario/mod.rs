@@ -317,15 +317,27 @@ fn fit_line(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
     Some((slope, my - slope * mx))
 }
 
+/// Where a passive stiffness was measured: the neutral angle (if the curve crosses
+/// zero), the stiffness −dM/dθ [N m/rad], and the window of the line fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StiffnessFit {
+    pub neutral_deg: Option<f64>,
+    pub stiffness: f64,
+    pub at_deg: f64,
+    /// The angles [deg] the line was fitted over.
+    pub window_deg: Vec<f64>,
+}
+
 /// Neutral angle and stiffness of a quasi-static curve [(deg, M)].
 ///
 /// If the curve crosses zero: `neutral` is the crossing and the stiffness −dM/dθ
 /// [N m/rad] is the slope of a line fitted within ±3° of it. If it does not (the
 /// zero-moment angle lies outside this run's range, as for the extension runs whose
 /// moment stays positive), `neutral` is `None` and the stiffness is taken at the end
-/// of the curve nearest to zero moment, over its 5 nearest degrees; the returned
-/// angle says where.
-pub fn neutral_and_stiffness(curve: &[(f64, f64)]) -> Option<(Option<f64>, f64, f64)> {
+/// of the curve nearest to zero moment, over its 5 nearest degrees; `at_deg` says
+/// where. A fitted slope, not a point derivative: the muscles' parallel elastic
+/// elements switch on at l = l_opt, which puts kinks into the curve.
+pub fn neutral_and_stiffness(curve: &[(f64, f64)]) -> Option<StiffnessFit> {
     let crossing = curve.windows(2).find_map(|w| {
         let ((x0, y0), (x1, y1)) = (w[0], w[1]);
         (y0 == 0.0 || y0 * y1 < 0.0).then(|| x0 + (x1 - x0) * y0 / (y0 - y1))
@@ -348,7 +360,12 @@ pub fn neutral_and_stiffness(curve: &[(f64, f64)]) -> Option<(Option<f64>, f64, 
         .filter(|p| (p.0 - at).abs() <= half_width)
         .collect();
     let (slope_per_deg, _) = fit_line(&near)?;
-    Some((crossing, -slope_per_deg.to_degrees(), at))
+    Some(StiffnessFit {
+        neutral_deg: crossing,
+        stiffness: -slope_per_deg.to_degrees(),
+        at_deg: at,
+        window_deg: near.iter().map(|p| p.0).collect(),
+    })
 }
 
 /// Largest half-difference between the outbound and the return moment [N m]: the
@@ -455,7 +472,8 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
             let qs: Vec<(f64, f64)> = curve.iter().map(|c| (c.0, c.1)).collect();
             summary.insert("muscle_damping".into(), json!(muscle_damping));
             summary.insert("turn_angle_deg".into(), json!(turn_deg));
-            if let Some((neutral, k, at)) = neutral_and_stiffness(&qs) {
+            if let Some(fit) = neutral_and_stiffness(&qs) {
+                let (neutral, k, at) = (fit.neutral_deg, fit.stiffness, fit.at_deg);
                 summary.insert(
                     "neutral_angle_deg".into(),
                     neutral.map_or(Value::Null, |x| round(x, 3)),
@@ -463,13 +481,23 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
                 summary.insert("neutral_angle_in_range".into(), json!(neutral.is_some()));
                 summary.insert("passive_stiffness_nm_per_rad".into(), round(k, 4));
                 summary.insert("stiffness_angle_deg".into(), round(at, 3));
-                // Independent estimate from the arm's static law (no FE): muscle
-                // stiffness at a_min from ArmModel::small_signal plus the joint spring.
-                let s = arm.small_signal(at.to_radians(), MIN_ACTIVATION, MIN_ACTIVATION);
-                summary.insert(
-                    "passive_stiffness_arm_model_nm_per_rad".into(),
-                    round(s.stiffness + fe_model::JOINT_STIFFNESS, 4),
-                );
+                // Independent estimate from the arm's static law (no FE): the static
+                // muscle moment at a_min (ArmModel::small_signal) fitted over the same
+                // window, plus the joint spring (constant inside 25°–130°).
+                let static_curve: Vec<(f64, f64)> = fit
+                    .window_deg
+                    .iter()
+                    .map(|&d| {
+                        let s = arm.small_signal(d.to_radians(), MIN_ACTIVATION, MIN_ACTIVATION);
+                        (d, s.moment)
+                    })
+                    .collect();
+                if let Some((slope_per_deg, _)) = fit_line(&static_curve) {
+                    summary.insert(
+                        "passive_stiffness_arm_model_nm_per_rad".into(),
+                        round(-slope_per_deg.to_degrees() + fe_model::JOINT_STIFFNESS, 4),
+                    );
+                }
             }
             summary.insert(
                 "rate_dependent_moment_nm".into(),
