@@ -356,27 +356,7 @@ fn patch_test_distorted_block_uniform_stretch() {
     let n = 3;
     let side = 0.03;
     let size = Vector3::new(side, side, side);
-    let (mut nodes, elements) = mesh::block(Vector3::zeros(), size, [n, n, n]);
-    let shifts = [
-        [0.07, -0.05, 0.03],
-        [-0.1, 0.02, 0.08],
-        [0.04, 0.09, -0.06],
-        [-0.03, -0.08, 0.05],
-        [0.1, 0.01, -0.09],
-        [-0.06, 0.07, 0.02],
-        [0.02, -0.04, -0.1],
-        [0.08, 0.06, 0.07],
-    ];
-    let spacing = side / n as f64;
-    let mut s = 0;
-    for k in 1..n {
-        for j in 1..n {
-            for i in 1..n {
-                nodes[mesh::node_index([n, n, n], i, j, k)] += Vector3::from(shifts[s]) * spacing;
-                s += 1;
-            }
-        }
-    }
+    let (nodes, elements) = mesh::distorted_patch(Vector3::zeros(), size);
     let mut model = model_from(&nodes, &elements, &mat, |p| p.x == 0.0, Motion::Fixed);
     let stretch = 1.2;
     let mu = mat.shear_modulus();

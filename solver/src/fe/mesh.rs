@@ -58,6 +58,40 @@ pub fn block(
     (nodes, elements)
 }
 
+/// The 2×2×2 interior nodes of a 3×3×3 `block` moved by fixed, irregular fractions
+/// of the element size (up to 10 % per axis): the distorted patch of the patch test,
+/// where a uniform strain must still come out exactly. Boundary nodes stay, so the
+/// block's faces remain flat.
+pub fn distorted_patch(
+    origin: Vector3<f64>,
+    size: Vector3<f64>,
+) -> (Vec<Vector3<f64>>, Vec<[usize; 8]>) {
+    const N: usize = 3;
+    const SHIFTS: [[f64; 3]; 8] = [
+        [0.07, -0.05, 0.03],
+        [-0.1, 0.02, 0.08],
+        [0.04, 0.09, -0.06],
+        [-0.03, -0.08, 0.05],
+        [0.1, 0.01, -0.09],
+        [-0.06, 0.07, 0.02],
+        [0.02, -0.04, -0.1],
+        [0.08, 0.06, 0.07],
+    ];
+    let (mut nodes, elements) = block(origin, size, [N, N, N]);
+    let cell = size / N as f64;
+    let mut s = 0;
+    for k in 1..N {
+        for j in 1..N {
+            for i in 1..N {
+                nodes[node_index([N, N, N], i, j, k)] +=
+                    Vector3::from(SHIFTS[s]).component_mul(&cell);
+                s += 1;
+            }
+        }
+    }
+    (nodes, elements)
+}
+
 /// The nodes of an element as an array, for [`crate::fe::elements::hex8::Hex8`].
 pub fn element_nodes(nodes: &[Vector3<f64>], element: &[usize; 8]) -> [Vector3<f64>; 8] {
     element.map(|n| nodes[n])

@@ -852,28 +852,9 @@ mod tests {
         use crate::fe::mesh;
         let mat = tissue();
         let n = 3;
-        let (mut nodes, elements) =
-            mesh::block(Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0), [n, n, n]);
+        let (nodes, elements) =
+            mesh::distorted_patch(Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0));
         let h = 1.0 / n as f64;
-        let shifts = [
-            [0.07, -0.05, 0.03],
-            [-0.1, 0.02, 0.08],
-            [0.04, 0.09, -0.06],
-            [-0.03, -0.08, 0.05],
-            [0.1, 0.01, -0.09],
-            [-0.06, 0.07, 0.02],
-            [0.02, -0.04, -0.1],
-            [0.08, 0.06, 0.07],
-        ];
-        let mut s = 0;
-        for k in 1..n {
-            for j in 1..n {
-                for i in 1..n {
-                    nodes[mesh::node_index([n, n, n], i, j, k)] += Vector3::from(shifts[s]) * h;
-                    s += 1;
-                }
-            }
-        }
         let f = sample_f();
         let x: Vec<Vector3<f64>> = nodes.iter().map(|p| f * p).collect();
         let p = mat.first_piola(&f);
