@@ -82,6 +82,27 @@ struct DiscreteElement {
     force: f64,
 }
 
+/// Registers a spring or damper between `nodes` (its length starts at the rest length).
+fn discrete_slot(
+    element: usize,
+    nodes: [usize; 2],
+    law: Discrete,
+    used: &mut [bool],
+    discretes: &mut Vec<DiscreteElement>,
+) -> Slot {
+    used[nodes[0]] = true;
+    used[nodes[1]] = true;
+    let length = law.rest_length;
+    discretes.push(DiscreteElement {
+        element,
+        nodes,
+        law,
+        length,
+        force: 0.0,
+    });
+    Slot::Discrete(discretes.len() - 1)
+}
+
 #[derive(Clone, Debug)]
 struct Solid {
     element: usize,
@@ -312,22 +333,13 @@ impl Simulation {
                     ..
                 } => {
                     let l0 = rest_length.unwrap_or_else(|| (x[nodes[1]] - x[nodes[0]]).norm());
-                    used[nodes[0]] = true;
-                    used[nodes[1]] = true;
                     let law = Discrete {
                         stiffness: Some(stiffness.clone()),
                         damping: damping.clone(),
                         rest_length: l0,
                         tension_only: *tension_only,
                     };
-                    discretes.push(DiscreteElement {
-                        element: i,
-                        nodes: *nodes,
-                        law,
-                        length: l0,
-                        force: 0.0,
-                    });
-                    Slot::Discrete(discretes.len() - 1)
+                    discrete_slot(i, *nodes, law, &mut used, &mut discretes)
                 }
                 Element::Damper {
                     nodes,
@@ -335,23 +347,13 @@ impl Simulation {
                     tension_only,
                     ..
                 } => {
-                    used[nodes[0]] = true;
-                    used[nodes[1]] = true;
-                    let l0 = (x[nodes[1]] - x[nodes[0]]).norm();
                     let law = Discrete {
                         stiffness: None,
                         damping: Some(damping.clone()),
-                        rest_length: l0,
+                        rest_length: (x[nodes[1]] - x[nodes[0]]).norm(),
                         tension_only: *tension_only,
                     };
-                    discretes.push(DiscreteElement {
-                        element: i,
-                        nodes: *nodes,
-                        law,
-                        length: l0,
-                        force: 0.0,
-                    });
-                    Slot::Discrete(discretes.len() - 1)
+                    discrete_slot(i, *nodes, law, &mut used, &mut discretes)
                 }
                 Element::PointMass { node, mass: m } => {
                     mass[*node] += m;
