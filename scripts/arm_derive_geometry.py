@@ -704,6 +704,238 @@ def lower_arm_mass():
     }
 
 
+# ---------------------------------------------------------------- bones of the deformable lower arm
+# The deformable lower arm models the ulna and the radius as chains of rigid slices
+# (solver/src/arm/deformable/). Their centrelines and outer diameters come from the
+# OpenSim arm26 bone meshes (upstream/geometry/*.vtp, CC BY 3.0), which arm26 attaches
+# to its body r_ulna_radius_hand with an identity transform and unit scale, so the mesh
+# coordinates are that body's frame: origin at the elbow joint centre, x anterior,
+# y proximal, z lateral (right arm). MoBL has no bone meshes in this repository, hence
+# arm26. The bones are carried over in forearm coordinates: each point is written as
+# (n, f, a) in arm26's forearm frame (n its elbow axis, f towards its wrist, a = n × f),
+# then placed at c + n·N + k·f·F + a·A in ours, with the coordinate along the forearm
+# scaled by k = |our wrist − elbow| / |arm26's wrist − elbow| and the cross-section
+# coordinates (and so the diameters) unscaled.
+BONE_MESHES = {"ulna": "arm_r_ulna.vtp", "radius": "arm_r_radius.vtp"}
+ARM26 = GEOM["models"]["arm26"]
+# Stations along each bone, as fractions of its length from the proximal (0) to the
+# distal (1) end: denser at the ends, where the epiphyses change shape quickly.
+BONE_STATIONS = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0)
+# Each station's values are the mean over the sections within ±2.5 % of the bone's
+# length (about ±6 mm): the meshes are coarse (about 200 vertices per bone), so a
+# single section jumps by several mm² between neighbouring cuts.
+BONE_STATION_BAND = 0.025
+BONE_SECTION_STEP_M = 0.0005
+# The bone's long axis is the line fitted through the section centroids of its shaft,
+# the middle 60 % of its length (the epiphyses are off-axis: olecranon, styloids).
+BONE_SHAFT_RANGE = (0.2, 0.8)
+
+
+def read_vtp(path):
+    """Vertices (m) and triangles of an ASCII VTK PolyData file."""
+    import xml.etree.ElementTree as ET
+    root = ET.parse(path).getroot()
+    points = root.find(".//Points/DataArray")
+    polys = root.find(".//Polys")
+    conn = polys.find("DataArray[@Name='connectivity']")
+    offs = polys.find("DataArray[@Name='offsets']")
+    for da in (points, conn, offs):
+        assert da.get("format") == "ascii", f"{path}: only ASCII VTK data is read"
+    pts = np.array(points.text.split(), float).reshape(-1, 3)
+    conn = np.array(conn.text.split(), int)
+    offs = np.array(offs.text.split(), int)
+    cells = np.split(conn, offs[:-1])
+    assert all(len(c) == 3 for c in cells), f"{path}: only triangles are read"
+    return pts, np.array(cells)
+
+
+def mesh_edges(tris):
+    """The distinct edges of a triangle mesh (vertex index pairs)."""
+    e = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
+    return np.unique(np.sort(e, axis=1), axis=0)
+
+
+def plane_section(pts, edges, origin, normal):
+    """Points where the mesh's edges cross the plane (x − origin)·normal = 0. The
+    meshes are not closed and not consistently oriented, so the section is taken as a
+    point cloud (its convex hull below), not as oriented loops."""
+    d = (pts - origin) @ normal
+    da, db = d[edges[:, 0]], d[edges[:, 1]]
+    cut = (da > 0) != (db > 0)
+    a, b = edges[cut, 0], edges[cut, 1]
+    t = (da[cut] / (da[cut] - db[cut]))[:, None]
+    return pts[a] + t * (pts[b] - pts[a])
+
+
+def convex_hull_2d(p):
+    """Counter-clockwise convex hull (Andrew's monotone chain)."""
+    p = sorted(map(tuple, p))
+
+    def turn(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for q in p:
+        while len(lower) >= 2 and turn(lower[-2], lower[-1], q) <= 0:
+            lower.pop()
+        lower.append(q)
+    for q in reversed(p):
+        while len(upper) >= 2 and turn(upper[-2], upper[-1], q) <= 0:
+            upper.pop()
+        upper.append(q)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def hull_area_centroid_widths(h):
+    """Area, centroid and the smallest and largest caliper widths of a convex polygon."""
+    x, y = h[:, 0], h[:, 1]
+    x1, y1 = np.roll(x, -1), np.roll(y, -1)
+    cross = x * y1 - x1 * y
+    area = cross.sum() / 2
+    centroid = np.array([((x + x1) * cross).sum(), ((y + y1) * cross).sum()]) / (6 * area)
+    edges = np.roll(h, -1, axis=0) - h
+    normals = np.c_[-edges[:, 1], edges[:, 0]] / np.linalg.norm(edges, axis=1)[:, None]
+    w_min = min(np.ptp(h @ nrm) for nrm in normals)  # a convex polygon's width is attained on an edge normal
+    w_max = max(np.linalg.norm(a - b) for a in h for b in h)
+    return area, centroid, w_min, w_max
+
+
+def bone_sections(pts, edges, u):
+    """Sections ⟂ u every BONE_SECTION_STEP_M along the bone: (s along u, area,
+    centroid (3-D), smallest width, largest width), with s from the bone's proximal end."""
+    e1 = np.cross(u, [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+    s_all = pts @ u
+    s0, s1 = s_all.min(), s_all.max()
+    out = []
+    for s in np.arange(s0 + BONE_SECTION_STEP_M / 2, s1, BONE_SECTION_STEP_M):
+        q = plane_section(pts, edges, s * u, u)
+        if len(q) < 3:
+            continue
+        h = convex_hull_2d(np.c_[q @ e1, q @ e2])
+        if len(h) < 3:
+            continue
+        area, c2, w_min, w_max = hull_area_centroid_widths(h)
+        out.append((s - s0, area, s * u + c2[0] * e1 + c2[1] * e2, w_min, w_max))
+    return out, s1 - s0, s0
+
+
+def bone_axis(pts, edges):
+    """Unit long axis of a bone, proximal → distal (arm26's y is proximal)."""
+    u = np.array([0.0, -1.0, 0.0])
+    for _ in range(4):
+        secs, length, _ = bone_sections(pts, edges, u)
+        lo, hi = BONE_SHAFT_RANGE
+        shaft = np.array([c for s, _, c, _, _ in secs if lo * length <= s <= hi * length])
+        _, _, vt = np.linalg.svd(shaft - shaft.mean(axis=0))
+        u = vt[0] * np.sign(vt[0] @ u)
+    return u
+
+
+def bone_stations(name):
+    """The bone's stations in arm26's body frame: fraction, centre, area-equivalent
+    outer diameter, smallest and largest width. A station's centre is the mean
+    centroid of its band placed at the station's own position along the axis, so the
+    end stations (fractions 0 and 1) lie on the centreline at the bone's extreme
+    points."""
+    pts, tris = read_vtp(UPSTREAM / "geometry" / BONE_MESHES[name])
+    edges = mesh_edges(tris)
+    u = bone_axis(pts, edges)
+    secs, length, s0 = bone_sections(pts, edges, u)
+    rows = []
+    for frac in BONE_STATIONS:
+        lo, hi = (frac - BONE_STATION_BAND) * length, (frac + BONE_STATION_BAND) * length
+        band = [x for x in secs if lo <= x[0] <= hi]
+        area = np.mean([x[1] for x in band])
+        # centroid offsets ⟂ the axis, averaged, then put at the station's s
+        offset = np.mean([x[2] - u * (u @ x[2]) for x in band], axis=0)
+        centre = offset + u * (s0 + frac * length)
+        rows.append({"fraction": frac, "centre": centre, "outer_diameter_m": 2 * math.sqrt(area / math.pi),
+                     "width_min_m": float(np.mean([x[3] for x in band])),
+                     "width_max_m": float(np.mean([x[4] for x in band]))})
+    return rows, length
+
+
+def transfer_frame(n, elbow, wrist):
+    """The frame the bones are carried in: t along the forearm line elbow → wrist (the
+    line itself, not made ⟂ the elbow axis), a = n × t (the anterior side, ⟂ both),
+    m = t × a (the elbow axis tilted by the carrying angle into the plane ⟂ t), and the
+    elbow-to-wrist distance. Carrying the bones in the frames of the two forearm lines
+    maps arm26's wrist onto ours: arm26's carrying angle (the wrist 13° lateral of the
+    plane ⟂ its elbow axis) is larger than MoBL's in our posture (8°), so the same
+    coordinates in frames whose f is made ⟂ n would put arm26's distal radius 21 mm
+    lateral of our wrist, outside the forearm."""
+    t = wrist - elbow
+    length = float(np.linalg.norm(t))
+    t = t / length
+    a = np.cross(n, t)
+    a /= np.linalg.norm(a)
+    return t, a, np.cross(t, a), length
+
+
+def arm26_forearm(stations):
+    """arm26's elbow joint centre (the r_elbow child frame's origin in r_ulna_radius_hand),
+    elbow axis (its r_elbow rotation axis, given in the humerus frame, which at flexion 0
+    is parallel to the forearm body's) and wrist: arm26 has no wrist joint, so the
+    midpoint of the distal ends of the radius and the ulna."""
+    n = np.asarray(ARM26["joints"]["r_elbow"]["spatial_transform"][0]["axis"], float)
+    n /= np.linalg.norm(n)
+    elbow = np.asarray(ARM26["joints"]["r_elbow"]["frames"]["r_ulna_radius_hand_offset"]["translation_m"], float)
+    wrist = 0.5 * (stations["ulna"][-1]["centre"] + stations["radius"][-1]["centre"])
+    return n, elbow, wrist
+
+
+def bones_json():
+    stations, lengths = {}, {}
+    for name in BONE_MESHES:
+        stations[name], lengths[name] = bone_stations(name)
+    n26, elbow26, wrist26 = arm26_forearm(stations)
+    t26, a26, m26, l26 = transfer_frame(n26, elbow26, wrist26)
+    t, a, m, ours = transfer_frame(AXIS, ELBOW_C, WRIST)
+    k = ours / l26
+    carrying = {name: math.degrees(math.asin(nn @ (w - e) / np.linalg.norm(w - e)))
+                for name, nn, e, w in (("arm26", n26, elbow26, wrist26), ("ours", AXIS, ELBOW_C, WRIST))}
+
+    def place(p):
+        d = p - elbow26
+        return ELBOW_C + (d @ m26) * m + k * (d @ t26) * t + (d @ a26) * a
+
+    out = {
+        "note": ("centrelines and outer diameters of the ulna and the radius for the deformable lower arm, in the "
+                 "global frame at θ0 (lower-arm points). Stations are fractions of each bone's length from its "
+                 "proximal (0) to its distal (1) end; centre_m is the centreline point there, outer_diameter_m "
+                 "the diameter of the circle with the area of the bone's convex cross-section ⟂ its long axis, "
+                 "width_min_m / width_max_m that section's smallest and largest caliper widths (for reference). "
+                 "Each value is the mean over ±2.5 % of the bone's length. The only arm26 numbers in this file "
+                 "(source.upstream's arm26 entry, written before this section, says cross-check only)."),
+        "source": (f"OpenSim arm26 bone meshes {', '.join(BONE_MESHES.values())} "
+                   f"({ARM26['source']['repo']}, Geometry/, commit {ARM26['source']['repo_head']}; CC BY 3.0, the "
+                   "OpenSim Development Team after K. Holzbaur), copied to solver/data/upstream/geometry/, in arm26's "
+                   "body r_ulna_radius_hand (origin at the elbow joint centre)"),
+        "derivation": (f"scripts/arm_derive_geometry.py: sections ⟂ each bone's long axis (fitted through the "
+                       f"shaft's section centroids) every {BONE_SECTION_STEP_M * 1000:.1f} mm, convex hull of the "
+                       "section's points (the meshes are open and not consistently oriented); carried from arm26's "
+                       "forearm frame into ours with the same coordinates, the one along the forearm scaled by "
+                       f"|wrist − elbow| = {ours:.4f} m over arm26's {l26:.4f} m (k = {k:.4f}), diameters unscaled. "
+                       "Each frame: t along the forearm line elbow → wrist (arm26's wrist: the midpoint of the "
+                       "distal ends of radius and ulna), a = n × t with n the model's elbow axis, m = t × a. The "
+                       "line is used as it is, not made ⟂ n, so that arm26's wrist lands on ours: the carrying "
+                       f"angles differ (arm26 {carrying['arm26']:.1f}°, ours {carrying['ours']:.1f}°)"),
+        "forearm_scale": r12(k),
+    }
+    for name in BONE_MESHES:
+        rows = stations[name]
+        out[name] = {
+            "length_m": r12(np.linalg.norm(place(rows[-1]["centre"]) - place(rows[0]["centre"]))),
+            "arm26_length_m": r12(lengths[name]),
+            "stations": [{"fraction": r["fraction"], "centre_m": r12(place(r["centre"])),
+                          "outer_diameter_m": r12(r["outer_diameter_m"]), "width_min_m": r12(r["width_min_m"]),
+                          "width_max_m": r12(r["width_max_m"])} for r in rows],
+        }
+    return out
+
+
 def r12(v):
     """Rounded to 1e-12 (m, kg m², ...): far below any physical meaning, and it keeps the
     written file identical across platforms' last-bit differences, for --check."""
@@ -794,6 +1026,7 @@ def arm_json():
                        "note": ("MoBL elbow joint centre and axis; a right-handed rotation about `direction` flexes. A lower-arm point "
                                 "p0 given at θ0 is at p(θ) = c + R(direction, θ − θ0)(p0 − c).")},
         "lower_arm": lower_arm_mass(),
+        "bones": bones_json(),
         "muscle_material": {"flexor": material_json("flexor"), "extensor": material_json("extensor")},
         "muscles": [{
             "name": e["name"], "group": e["group"], "upstream_muscle": e["upstream"],

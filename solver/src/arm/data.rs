@@ -133,6 +133,47 @@ pub struct LowerArm {
     pub hand_mass: HandMass,
 }
 
+/// One station of a bone's centreline (`arm.json` `bones`): a lower-arm point at θ0.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoneStation {
+    /// Position along the bone from its proximal (0) to its distal (1) end.
+    pub fraction: f64,
+    /// Centreline point [m], global, at θ0.
+    pub centre_m: [f64; 3],
+    /// Diameter of the circle with the area of the bone's cross-section [m].
+    pub outer_diameter_m: f64,
+    /// Smallest and largest caliper width of that cross-section [m] (for reference).
+    pub width_min_m: f64,
+    pub width_max_m: f64,
+}
+
+/// A bone's centreline and outer diameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoneGeometry {
+    /// Distance between the end stations' centres [m].
+    pub length_m: f64,
+    /// The bone's length along its long axis in arm26, before scaling [m].
+    pub arm26_length_m: f64,
+    /// Stations from fraction 0 to fraction 1, increasing.
+    pub stations: Vec<BoneStation>,
+}
+
+/// The bones of the deformable lower arm, derived from OpenSim arm26's bone meshes
+/// (`scripts/arm_derive_geometry.py`; provenance in `source` and `derivation`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bones {
+    #[serde(default)]
+    pub note: String,
+    #[serde(default)]
+    pub source: String,
+    #[serde(default)]
+    pub derivation: String,
+    /// arm26's lengths along the forearm were scaled by this to ours.
+    pub forearm_scale: f64,
+    pub ulna: BoneGeometry,
+    pub radius: BoneGeometry,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MuscleMaterials {
     pub flexor: MuscleMaterial,
@@ -148,6 +189,10 @@ pub struct ArmData {
     pub landmarks: Landmarks,
     pub elbow_axis: ElbowAxis,
     pub lower_arm: LowerArm,
+    /// Bone centrelines for the deformable lower arm; files written before it have none
+    /// (the rigid arm does not need it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bones: Option<Bones>,
     pub muscle_material: MuscleMaterials,
     pub muscles: Vec<MuscleData>,
     #[serde(default)]
@@ -259,6 +304,9 @@ impl ArmData {
         }
         c.non_negative("lower_arm.hand_mass.mass_kg", la.hand_mass.mass_kg)?;
         c.finite3("lower_arm.hand_mass.position_m", &la.hand_mass.position_m)?;
+        if let Some(bones) = &self.bones {
+            bones.validate(&c)?;
+        }
         for (name, m) in [
             ("flexor", &self.muscle_material.flexor),
             ("extensor", &self.muscle_material.extensor),
@@ -326,6 +374,65 @@ impl ArmData {
     }
 }
 
+impl Bones {
+    fn validate(&self, c: &Check) -> Result<(), ArmError> {
+        c.positive("bones.forearm_scale", self.forearm_scale)?;
+        for (name, bone) in [("ulna", &self.ulna), ("radius", &self.radius)] {
+            let f = |s: &str| format!("bones.{name}.{s}");
+            c.positive(f("length_m"), bone.length_m)?;
+            c.positive(f("arm26_length_m"), bone.arm26_length_m)?;
+            let st = &bone.stations;
+            if st.len() < 2 {
+                return Err(c.fail(f("stations"), "needs at least the two end stations"));
+            }
+            for (k, s) in st.iter().enumerate() {
+                let g = |x: &str| f(&format!("stations[{k}].{x}"));
+                if !s.fraction.is_finite() {
+                    return Err(c.fail(g("fraction"), format!("{} must be finite", s.fraction)));
+                }
+                let expected = match k {
+                    0 => Some(0.0),
+                    k if k + 1 == st.len() => Some(1.0),
+                    _ => None,
+                };
+                if let Some(e) = expected {
+                    if s.fraction != e {
+                        return Err(c.fail(g("fraction"), format!("{} must be {e}", s.fraction)));
+                    }
+                } else if s.fraction <= st[k - 1].fraction {
+                    // (finite, checked above, so this is "not increasing")
+                    return Err(c.fail(
+                        g("fraction"),
+                        format!("{} must exceed the previous station's", s.fraction),
+                    ));
+                }
+                c.finite3(g("centre_m"), &s.centre_m)?;
+                c.positive(g("outer_diameter_m"), s.outer_diameter_m)?;
+                c.positive(g("width_min_m"), s.width_min_m)?;
+                c.positive(g("width_max_m"), s.width_max_m)?;
+                if s.width_min_m > s.width_max_m {
+                    return Err(c.fail(
+                        g("width_min_m"),
+                        format!("{} exceeds width_max_m {}", s.width_min_m, s.width_max_m),
+                    ));
+                }
+            }
+            // The length is the end stations' distance; the file rounds coordinates to
+            // 1e-12 m, so they agree to far better than 1e-9 m.
+            let (a, b) = (st[0].centre_m, st[st.len() - 1].centre_m);
+            let ends =
+                ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+            if (ends - bone.length_m).abs() > 1e-9 {
+                return Err(c.fail(
+                    f("length_m"),
+                    format!("{} is not the end stations' distance {ends}", bone.length_m),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -372,6 +479,61 @@ mod tests {
         let text = edited(|v| v["elbow_axis"]["direction"] = serde_json::json!([0.0, 0.0, 0.0]));
         let e = ArmData::from_json(&text, "a.json").unwrap_err().to_string();
         assert!(e.starts_with("a.json: elbow_axis.direction:"), "{e}");
+    }
+
+    #[test]
+    fn bones_are_read_and_validated_with_the_field_named() {
+        let d = ArmData::from_json(BUNDLED, "arm.json").unwrap();
+        let bones = d.bones.expect("the bundled file has bones");
+        assert_eq!(bones.ulna.stations.len(), 13);
+        let bad = |f: &dyn Fn(&mut serde_json::Value)| {
+            ArmData::from_json(&edited(f), "a.json")
+                .unwrap_err()
+                .to_string()
+        };
+        assert_eq!(
+            bad(&|v| v["bones"]["radius"]["stations"][4]["outer_diameter_m"] = (-0.01).into()),
+            "a.json: bones.radius.stations[4].outer_diameter_m: -0.01 must be > 0"
+        );
+        let e = bad(&|v| v["bones"]["ulna"]["stations"][0]["fraction"] = 0.1.into());
+        assert!(
+            e.starts_with("a.json: bones.ulna.stations[0].fraction:"),
+            "{e}"
+        );
+        let e = bad(&|v| v["bones"]["ulna"]["stations"][5]["fraction"] = 0.05.into());
+        assert!(
+            e.starts_with("a.json: bones.ulna.stations[5].fraction:"),
+            "{e}"
+        );
+        let e = bad(&|v| v["bones"]["ulna"]["length_m"] = 0.3.into());
+        assert!(
+            e.starts_with("a.json: bones.ulna.length_m: 0.3 is not"),
+            "{e}"
+        );
+        let e = bad(&|v| v["bones"]["radius"]["stations"][2]["width_min_m"] = 1.0.into());
+        assert!(
+            e.starts_with("a.json: bones.radius.stations[2].width_min_m:"),
+            "{e}"
+        );
+        let e = bad(&|v| {
+            v["bones"]["radius"]["stations"]
+                .as_array_mut()
+                .unwrap()
+                .truncate(1)
+        });
+        assert!(e.starts_with("a.json: bones.radius.stations: needs"), "{e}");
+        let e = bad(&|v| {
+            v["bones"]["ulna"]["stations"][3]
+                .as_object_mut()
+                .unwrap()
+                .remove("centre_m");
+        });
+        assert!(e.contains("missing field `centre_m`"), "{e}");
+        // A file without bones (the rigid arm does not need them) still loads.
+        let text = edited(|v| {
+            v.as_object_mut().unwrap().remove("bones");
+        });
+        assert!(ArmData::from_json(&text, "a.json").unwrap().bones.is_none());
     }
 
     #[test]

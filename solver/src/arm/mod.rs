@@ -27,7 +27,7 @@ pub mod fe_model;
 mod model;
 
 pub use data::{
-    ArmData, ArmError, Body, ElbowAxis, HandMass, Landmarks, LowerArm, MuscleData, MuscleGroup,
-    MuscleMaterials, PathPoint, FORMAT,
+    ArmData, ArmError, Body, BoneGeometry, BoneStation, Bones, ElbowAxis, HandMass, Landmarks,
+    LowerArm, MuscleData, MuscleGroup, MuscleMaterials, PathPoint, FORMAT,
 };
 pub use model::{ArmModel, Capacities, GroupMoment, GroupSmallSignal, SmallSignal};
