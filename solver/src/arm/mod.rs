@@ -23,6 +23,7 @@
 //! ```
 
 mod data;
+pub mod deformable;
 pub mod fe_model;
 mod model;
 

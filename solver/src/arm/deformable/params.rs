@@ -1,0 +1,211 @@
+//! The parameters of the deformable lower arm, each with the source of its value.
+
+use serde::{Deserialize, Serialize};
+
+use super::DeformableArmError;
+
+/// Everything the generator needs beyond `arm.json`. SI units. `Default` is the
+/// model of `docs/deformable-arm.md`; the two circumferences are calibrated
+/// (`calibration.rs`, regression test `calibration_regression_*` in `mod.rs`).
+///
+/// Values marked *approximate* could not be checked against their source here.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DeformableArmParams {
+    // ------------------------------------------------------------------ bones
+    /// Rigid slices per bone (ulna and radius each). 10 gives slices of about 24 mm,
+    /// short enough for a chain of beams to bend like the bone (20–30 mm asked for),
+    /// long enough that each slice is crossed by two or more tissue layers.
+    pub slices_per_bone: usize,
+    /// Length of the first ulna slice, the rigid proximal ulna patch on which the
+    /// elbow joint acts [m]: from the olecranon tip past the coronoid process, which
+    /// in arm26's ulna mesh is the section-area peak 30–37 mm from the tip (10–14 % of
+    /// the ulna; `arm.json` `bones.ulna`), so the whole trochlear notch is rigid.
+    pub ulna_proximal_patch_length: f64,
+    /// Cortical wall thickness [m], shafts and the shell of the end slices: about
+    /// 2.5 mm (VIVA+ uses 2.48 mm; approximate).
+    pub cortex_thickness: f64,
+    /// Cortical bone density [kg/m³]: 1973 (VIVA+'s cortical bone; approximate).
+    pub cortical_density: f64,
+    /// Trabecular bone density, the core of the end slices (epiphyses) [kg/m³]:
+    /// 1000 (VIVA+'s trabecular bone; approximate).
+    pub trabecular_density: f64,
+    /// Density of the marrow in the shafts' medullary canal [kg/m³]: 1000,
+    /// approximate (marrow is mostly fat and water, about 0.9–1.0 g/cm³; no source
+    /// checked). The tissue elements there carry no mass, so the canal needs its own.
+    pub marrow_density: f64,
+    /// Young's modulus of cortical bone, for the beams [Pa]: 12.5 GPa (VIVA+'s cortical
+    /// bone, as `fe::elements::beam` uses it).
+    pub cortical_young: f64,
+    /// Poisson's ratio of cortical bone: 0.3 (VIVA+).
+    pub cortical_poisson: f64,
+    // ------------------------------------------------------------------ soft tissue
+    /// Soft-tissue density [kg/m³]: 1100 (VIVA+'s flesh, after Naseri et al. 2018;
+    /// `fe::materials::ogden_prony`). Calibration may move it within 1050–1100.
+    pub tissue_density: f64,
+    /// Bulk modulus of the flesh, only for the stable time step estimate [Pa]:
+    /// 8.75 MPa (VIVA+'s flesh: 2G₀(1 + ν)/(3(1 − 2ν)) with G₀ = 350 Pa, ν = 0.49998).
+    pub tissue_bulk_modulus: f64,
+    /// Circumference of the forearm at the elbow axis and proximal of it [m].
+    /// CALIBRATED with the wrist circumference to the rigid lower arm's mass and
+    /// inertia about the elbow axis (`calibration.rs`): 0.2636 m. Literature: ANSUR II
+    /// (Gordon et al. 2014), men, forearm circumference (flexed) mean ≈ 0.300 m,
+    /// SD ≈ 0.016 m (approximate), taken at the forearm's largest girth with the fist
+    /// clenched, so an upper value for a relaxed forearm at the elbow; the calibrated
+    /// value is about 2 SD below it.
+    pub elbow_circumference: f64,
+    /// Circumference at the wrist [m], reached linearly from the elbow at the wrist
+    /// plane. CALIBRATED: 0.1847 m. ANSUR II (Gordon et al. 2014), men, wrist
+    /// circumference mean ≈ 0.175 m, SD ≈ 0.009 m (approximate): about 1 SD above.
+    pub wrist_circumference: f64,
+    /// Antero-posterior depth over medio-lateral width of the cross-section at the
+    /// elbow: 0.8 (approximate; the proximal forearm is nearly round).
+    pub elbow_aspect_ratio: f64,
+    /// The same at the wrist: 0.7 (approximate: wrist breadth about 60 mm, depth about
+    /// 42 mm for men).
+    pub wrist_aspect_ratio: f64,
+    /// Soft tissue proximal of the olecranon tip [m]: the envelope starts this far
+    /// proximal of the most proximal point of the proximal ulna patch. 5 mm (skin and
+    /// bursa over the olecranon; approximate).
+    pub olecranon_cover: f64,
+    /// Elements across the cross-section, each way (an n × n grid of the square
+    /// mapped to the ellipse): 8, cells of 8–13 mm.
+    pub cross_section_divisions: usize,
+    /// Target axial element length [m]: 10 mm (the layers are spread evenly).
+    pub layer_spacing: f64,
+    // ------------------------------------------------------------------ hand
+    /// Mass of the hand bones carried by the rigid hand [kg]: 0.1 (docs/model.md §6:
+    /// the rigid lower arm includes about 0.1 kg of hand bones).
+    pub hand_bones_mass: f64,
+    /// Their distance from the elbow axis along the forearm axis [m]: 0.34
+    /// (docs/model.md §6, as `arm.json` `lower_arm.source` uses it).
+    pub hand_bones_distance: f64,
+    /// The hand's radii of gyration about its centre of mass [m], about the elbow
+    /// axis direction, the anterior direction and the forearm axis: de Leva's (1996)
+    /// hand, transverse, sagittal and longitudinal r (0.513, 0.628, 0.401) × its length
+    /// 0.0866 m (`upstream/segment_params.json`), as if the hand were in anatomical
+    /// position (arm26's supinated forearm).
+    pub hand_radii_of_gyration: [f64; 3],
+}
+
+impl Default for DeformableArmParams {
+    fn default() -> Self {
+        let hand_length = 0.086_645_6;
+        DeformableArmParams {
+            slices_per_bone: 10,
+            ulna_proximal_patch_length: 0.045,
+            cortex_thickness: 0.0025,
+            cortical_density: 1973.0,
+            trabecular_density: 1000.0,
+            marrow_density: 1000.0,
+            cortical_young: 12.5e9,
+            cortical_poisson: 0.3,
+            tissue_density: 1100.0,
+            tissue_bulk_modulus: 8.75e6,
+            elbow_circumference: 0.26362,
+            wrist_circumference: 0.18474,
+            elbow_aspect_ratio: 0.8,
+            wrist_aspect_ratio: 0.7,
+            olecranon_cover: 0.005,
+            cross_section_divisions: 8,
+            layer_spacing: 0.010,
+            hand_bones_mass: 0.1,
+            hand_bones_distance: 0.34,
+            hand_radii_of_gyration: [0.513, 0.628, 0.401].map(|r| r * hand_length),
+        }
+    }
+}
+
+/// The error for one parameter.
+pub(crate) fn invalid(parameter: &str, message: impl Into<String>) -> DeformableArmError {
+    DeformableArmError::Parameter {
+        parameter: parameter.to_string(),
+        message: message.into(),
+    }
+}
+
+fn positive(parameter: &str, v: f64) -> Result<(), DeformableArmError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(parameter, format!("{v} must be > 0")))
+    }
+}
+
+fn non_negative(parameter: &str, v: f64) -> Result<(), DeformableArmError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(parameter, format!("{v} must be >= 0")))
+    }
+}
+
+impl DeformableArmParams {
+    /// The checks that need no geometry: sizes, densities, moduli and counts. The
+    /// checks against the bones (a cortex thicker than a bone's radius, an envelope
+    /// inside a bone, a layer spacing that leaves a slice without a layer, a patch
+    /// longer than the ulna) are in [`DeformableArmParams::validate`].
+    pub fn validate_values(&self) -> Result<(), DeformableArmError> {
+        if self.slices_per_bone < 3 {
+            return Err(invalid(
+                "slices_per_bone",
+                format!(
+                    "{} is too few: each bone needs its two end slices and a shaft slice",
+                    self.slices_per_bone
+                ),
+            ));
+        }
+        for (name, v) in [
+            (
+                "ulna_proximal_patch_length",
+                self.ulna_proximal_patch_length,
+            ),
+            ("cortex_thickness", self.cortex_thickness),
+            ("cortical_density", self.cortical_density),
+            ("trabecular_density", self.trabecular_density),
+            ("marrow_density", self.marrow_density),
+            ("cortical_young", self.cortical_young),
+            ("tissue_density", self.tissue_density),
+            ("tissue_bulk_modulus", self.tissue_bulk_modulus),
+            ("elbow_circumference", self.elbow_circumference),
+            ("wrist_circumference", self.wrist_circumference),
+            ("elbow_aspect_ratio", self.elbow_aspect_ratio),
+            ("wrist_aspect_ratio", self.wrist_aspect_ratio),
+            ("layer_spacing", self.layer_spacing),
+            ("hand_bones_distance", self.hand_bones_distance),
+        ] {
+            positive(name, v)?;
+        }
+        non_negative("olecranon_cover", self.olecranon_cover)?;
+        non_negative("hand_bones_mass", self.hand_bones_mass)?;
+        for r in self.hand_radii_of_gyration {
+            non_negative("hand_radii_of_gyration", r)?;
+        }
+        let nu = self.cortical_poisson;
+        if !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
+            return Err(invalid(
+                "cortical_poisson",
+                format!("{nu} is outside (-1, 0.5)"),
+            ));
+        }
+        for (name, q) in [
+            ("elbow_aspect_ratio", self.elbow_aspect_ratio),
+            ("wrist_aspect_ratio", self.wrist_aspect_ratio),
+        ] {
+            // depth / width: the forearm is wider medio-laterally than it is deep
+            if q > 1.0 {
+                return Err(invalid(
+                    name,
+                    format!("{q} must be <= 1 (depth over width)"),
+                ));
+            }
+        }
+        if self.cross_section_divisions < 2 {
+            return Err(invalid(
+                "cross_section_divisions",
+                format!("{} is too few: at least 2", self.cross_section_divisions),
+            ));
+        }
+        Ok(())
+    }
+}
