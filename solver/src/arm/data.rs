@@ -495,26 +495,37 @@ mod tests {
             bad(&|v| v["bones"]["radius"]["stations"][4]["outer_diameter_m"] = (-0.01).into()),
             "a.json: bones.radius.stations[4].outer_diameter_m: -0.01 must be > 0"
         );
-        let e = bad(&|v| v["bones"]["ulna"]["stations"][0]["fraction"] = 0.1.into());
-        assert!(
-            e.starts_with("a.json: bones.ulna.stations[0].fraction:"),
-            "{e}"
-        );
-        let e = bad(&|v| v["bones"]["ulna"]["stations"][5]["fraction"] = 0.05.into());
-        assert!(
-            e.starts_with("a.json: bones.ulna.stations[5].fraction:"),
-            "{e}"
-        );
-        let e = bad(&|v| v["bones"]["ulna"]["length_m"] = 0.3.into());
-        assert!(
-            e.starts_with("a.json: bones.ulna.length_m: 0.3 is not"),
-            "{e}"
-        );
-        let e = bad(&|v| v["bones"]["radius"]["stations"][2]["width_min_m"] = 1.0.into());
-        assert!(
-            e.starts_with("a.json: bones.radius.stations[2].width_min_m:"),
-            "{e}"
-        );
+        // (field set to a value, the start of the message naming it)
+        for (pointer, value, expected) in [
+            (
+                "/bones/ulna/stations/0/fraction",
+                0.1,
+                "bones.ulna.stations[0].fraction:",
+            ),
+            (
+                "/bones/ulna/stations/5/fraction",
+                0.05,
+                "bones.ulna.stations[5].fraction:",
+            ),
+            (
+                "/bones/ulna/length_m",
+                0.3,
+                "bones.ulna.length_m: 0.3 is not",
+            ),
+            (
+                "/bones/radius/stations/2/width_min_m",
+                1.0,
+                "bones.radius.stations[2].width_min_m:",
+            ),
+            (
+                "/bones/forearm_scale",
+                0.0,
+                "bones.forearm_scale: 0 must be > 0",
+            ),
+        ] {
+            let e = bad(&|v| *v.pointer_mut(pointer).unwrap() = value.into());
+            assert!(e.starts_with(&format!("a.json: {expected}")), "{e}");
+        }
         let e = bad(&|v| {
             v["bones"]["radius"]["stations"]
                 .as_array_mut()

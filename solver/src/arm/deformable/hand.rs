@@ -6,25 +6,23 @@
 //! simulations 29–34. A separate body on a locked joint would behave the same but
 //! add a penalty stiffness between two light bodies, which lowers the stable step.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 use super::frame::ForearmFrame;
+use super::mass::MassProperties;
 use super::params::DeformableArmParams;
 use crate::arm::ArmModel;
 
 type V3 = Vector3<f64>;
 
 /// The hand bones (`arm.json` `lower_arm`: the rigid lower arm's 1.347 kg include
-/// about 0.1 kg of hand bones at 0.34 m from the elbow axis).
+/// about 0.1 kg of hand bones at 0.34 m from the elbow axis): their mass, centre of
+/// mass (on the forearm axis f, `hand_bones_distance` from the elbow axis) and
+/// inertia, and the slice they are part of.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HandBody {
-    pub mass: f64,
-    /// On the forearm axis f, `hand_bones_distance` from the elbow axis [m].
-    pub centre: V3,
-    /// About `centre`, global axes [kg m²].
-    pub inertia_about_centre: Matrix3<f64>,
-    /// Index into `DeformableArm::slices` of the slice it is part of (the distal
-    /// radius patch).
+    pub mass_properties: MassProperties,
+    /// Index into `DeformableArm::slices` of the distal radius patch.
     pub attached_to_slice: usize,
 }
 
@@ -45,9 +43,11 @@ pub(crate) fn hand_body(frame: &ForearmFrame, p: &DeformableArmParams, slice: us
         + outer(&frame.forearm) * (kf * kf))
         * p.hand_bones_mass;
     HandBody {
-        mass: p.hand_bones_mass,
-        centre: frame.origin + frame.forearm * p.hand_bones_distance,
-        inertia_about_centre: inertia,
+        mass_properties: MassProperties {
+            mass: p.hand_bones_mass,
+            com: frame.origin + frame.forearm * p.hand_bones_distance,
+            inertia_about_com: inertia,
+        },
         attached_to_slice: slice,
     }
 }

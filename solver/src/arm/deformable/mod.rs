@@ -354,11 +354,7 @@ impl DeformableArm {
         let mut sum = MassSum::new(self.frame.origin);
         sum.add(&self.tissue_mass_properties());
         sum.add(&self.bone_mass_properties());
-        sum.add_body(
-            self.hand.mass,
-            &self.hand.centre,
-            &self.hand.inertia_about_centre,
-        );
+        sum.add(&self.hand.mass_properties);
         if with_hand_mass {
             sum.add_point(self.hand_mass.mass, &self.hand_mass.position);
         }
@@ -402,7 +398,7 @@ impl DeformableArm {
             tissue_mass_by_centroid_rule: self.tissue_mass_by_centroid_rule(),
             tissue_mass_proximal_of_axis: self.tissue_mass_proximal_of_axis(),
             bone_mass: self.bone_mass_properties().mass,
-            hand_mass: self.hand.mass,
+            hand_mass: self.hand.mass_properties.mass,
             mass: without.mass,
             com_distance: without.distance_from_axis(&c, &n),
             inertia: without.about_axis(&c, &n),
@@ -821,8 +817,9 @@ mod tests {
         // the hand: 0.1 kg at 0.34 m along f, on the distal radius patch; the hand mass
         // is arm.json's
         assert_eq!(lower.hand.attached_to_slice, lower.distal_radius_patch());
-        assert!((lower.hand.mass - 0.1).abs() < 1e-15);
-        assert!((fr.distance_to_axis_squared(&lower.hand.centre).sqrt() - 0.34).abs() < 1e-12);
+        let hand = &lower.hand.mass_properties;
+        assert!((hand.mass - 0.1).abs() < 1e-15);
+        assert!((fr.distance_to_axis_squared(&hand.com).sqrt() - 0.34).abs() < 1e-12);
         let hm = &arm.data().lower_arm.hand_mass;
         assert_eq!(
             (lower.hand_mass.mass, lower.hand_mass.position),

@@ -124,19 +124,16 @@ pub(crate) fn invalid(parameter: &str, message: impl Into<String>) -> Deformable
     }
 }
 
-fn positive(parameter: &str, v: f64) -> Result<(), DeformableArmError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
+/// `v` must be finite and above zero, or at least zero if `zero_allowed`.
+fn above_zero(parameter: &str, v: f64, zero_allowed: bool) -> Result<(), DeformableArmError> {
+    let (ok, bound) = if zero_allowed {
+        (v >= 0.0, ">= 0")
     } else {
-        Err(invalid(parameter, format!("{v} must be > 0")))
-    }
-}
-
-fn non_negative(parameter: &str, v: f64) -> Result<(), DeformableArmError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(parameter, format!("{v} must be >= 0")))
+        (v > 0.0, "> 0")
+    };
+    match v.is_finite() && ok {
+        true => Ok(()),
+        false => Err(invalid(parameter, format!("{v} must be {bound}"))),
     }
 }
 
@@ -174,12 +171,12 @@ impl DeformableArmParams {
             ("layer_spacing", self.layer_spacing),
             ("hand_bones_distance", self.hand_bones_distance),
         ] {
-            positive(name, v)?;
+            above_zero(name, v, false)?;
         }
-        non_negative("olecranon_cover", self.olecranon_cover)?;
-        non_negative("hand_bones_mass", self.hand_bones_mass)?;
+        above_zero("olecranon_cover", self.olecranon_cover, true)?;
+        above_zero("hand_bones_mass", self.hand_bones_mass, true)?;
         for r in self.hand_radii_of_gyration {
-            non_negative("hand_radii_of_gyration", r)?;
+            above_zero("hand_radii_of_gyration", r, true)?;
         }
         let nu = self.cortical_poisson;
         if !(nu.is_finite() && nu > -1.0 && nu < 0.5) {

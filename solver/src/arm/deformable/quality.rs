@@ -1,24 +1,10 @@
 //! Element quality of the tissue mesh and the stable time step it allows.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 use crate::fe::elements::hex8::{jacobian, FACES, NATURAL_COORDINATES};
 
 type V3 = Vector3<f64>;
-
-/// The three edges at each corner of a hexahedron in the `fe::elements::hex8` order,
-/// in the order that makes them right-handed on a valid element (the usual
-/// corner table of hexahedral quality metrics).
-const CORNER_EDGES: [[usize; 3]; 8] = [
-    [1, 3, 4],
-    [2, 0, 5],
-    [3, 1, 6],
-    [0, 2, 7],
-    [7, 5, 0],
-    [4, 6, 1],
-    [5, 7, 2],
-    [6, 4, 3],
-];
 
 /// The 12 edges of a hexahedron.
 const EDGES: [[usize; 2]; 12] = [
@@ -58,15 +44,15 @@ pub struct MeshQuality {
     pub wave_speed: f64,
 }
 
-/// The scaled Jacobian at each corner.
+/// The scaled Jacobian at each corner: the determinant of the isoparametric
+/// Jacobian there with its columns normalised. At a corner of a trilinear element the
+/// columns are half the three edges leaving it along +ξ, +η, +ζ, so this is the usual
+/// corner metric (1 for a box, sin of the angle for a sheared one, < 0 if inverted).
 pub fn corner_scaled_jacobians(x: &[V3; 8]) -> [f64; 8] {
-    let mut out = [0.0; 8];
-    for (i, e) in CORNER_EDGES.iter().enumerate() {
-        let edges = e.map(|k| x[k] - x[i]);
-        let m = Matrix3::from_columns(&edges);
-        out[i] = m.determinant() / edges.iter().map(|v| v.norm()).product::<f64>();
-    }
-    out
+    NATURAL_COORDINATES.map(|c| {
+        let j = jacobian(x, &V3::from(c));
+        j.determinant() / (j.column(0).norm() * j.column(1).norm() * j.column(2).norm())
+    })
 }
 
 fn face_area(x: &[V3; 8], face: &[usize; 4]) -> f64 {

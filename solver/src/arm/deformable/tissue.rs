@@ -36,6 +36,7 @@ use nalgebra::Vector3;
 use super::bones::BoneSlice;
 use super::frame::ForearmFrame;
 use crate::fe::elements::hex8::{jacobian, shape_functions};
+use crate::fe::mesh::block;
 
 type V3 = Vector3<f64>;
 
@@ -170,44 +171,31 @@ pub(crate) fn mesh_envelope(
 ) -> (Vec<V3>, Vec<[usize; 8]>, TissueGrid) {
     let n = divisions;
     let layers = (((env.end - env.start) / layer_spacing).round() as usize).max(1);
+    // the same arithmetic as `block`'s node positions below, to the last bit
     let layer_x: Vec<f64> = (0..=layers)
-        .map(|k| env.start + (env.end - env.start) * k as f64 / layers as f64)
+        .map(|k| env.start + (env.end - env.start) * (k as f64 * (1.0 / layers as f64)))
         .collect();
     let grid = TissueGrid {
         divisions: n,
         layer_x,
     };
-    let param = |i: usize| -1.0 + 2.0 * i as f64 / n as f64;
+    // The topology and numbering are `fe::mesh::block`'s on the box [−1, 1]² × [0, 1]:
+    // its node (i, j, k) sits at (u_i, v_j, k/layers), which is mapped onto the section.
+    let (unit, hexes) = block(
+        V3::new(-1.0, -1.0, 0.0),
+        V3::new(2.0, 2.0, 1.0),
+        [n, n, layers],
+    );
     let fr = &env.frame;
-    let mut nodes = Vec::with_capacity(grid.nodes_per_layer() * (layers + 1));
-    for &x in &grid.layer_x {
-        let (w, d) = env.semi_axes(x);
-        let centre = fr.line(x);
-        for j in 0..=n {
-            for i in 0..=n {
-                let (ant, lat) = square_to_disc(param(i), param(j));
-                nodes.push(centre + fr.anterior * (d * ant) + fr.axis * (w * lat));
-            }
-        }
-    }
-    let mut hexes = Vec::with_capacity(n * n * layers);
-    for k in 0..layers {
-        for j in 0..n {
-            for i in 0..n {
-                let g = |di, dj, dk| grid.node(i + di, j + dj, k + dk);
-                hexes.push([
-                    g(0, 0, 0),
-                    g(1, 0, 0),
-                    g(1, 1, 0),
-                    g(0, 1, 0),
-                    g(0, 0, 1),
-                    g(1, 0, 1),
-                    g(1, 1, 1),
-                    g(0, 1, 1),
-                ]);
-            }
-        }
-    }
+    let nodes = unit
+        .iter()
+        .map(|q| {
+            let x = env.start + (env.end - env.start) * q.z;
+            let (w, d) = env.semi_axes(x);
+            let (ant, lat) = square_to_disc(q.x, q.y);
+            fr.line(x) + fr.anterior * (d * ant) + fr.axis * (w * lat)
+        })
+        .collect();
     (nodes, hexes, grid)
 }
 
