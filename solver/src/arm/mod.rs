@@ -23,11 +23,12 @@
 //! ```
 
 mod data;
+pub mod deformable;
 pub mod fe_model;
 mod model;
 
 pub use data::{
-    ArmData, ArmError, Body, ElbowAxis, HandMass, Landmarks, LowerArm, MuscleData, MuscleGroup,
-    MuscleMaterials, PathPoint, FORMAT,
+    ArmData, ArmError, Body, BoneGeometry, BoneStation, Bones, ElbowAxis, HandMass, Landmarks,
+    LowerArm, MuscleData, MuscleGroup, MuscleMaterials, PathPoint, FORMAT,
 };
 pub use model::{ArmModel, Capacities, GroupMoment, GroupSmallSignal, SmallSignal};
