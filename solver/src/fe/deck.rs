@@ -134,10 +134,12 @@ impl Checker<'_> {
                 path,
                 format!("material \"{name}\" is a muscle material, a solid material is needed"),
             )),
-            Some(Material::NeoHookean { .. }) if want_muscle => Err(bad(
-                path,
-                format!("material \"{name}\" is not a muscle material"),
-            )),
+            Some(Material::NeoHookean { .. } | Material::OgdenProny { .. }) if want_muscle => {
+                Err(bad(
+                    path,
+                    format!("material \"{name}\" is not a muscle material"),
+                ))
+            }
             Some(_) => Ok(()),
         }
     }
@@ -177,6 +179,54 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                     poisson: *poisson,
                 };
                 nh.validate().map_err(|e| bad(p.clone(), e.to_string()))?;
+            }
+            Material::OgdenProny {
+                density,
+                ogden,
+                poisson,
+                prony,
+                hourglass,
+            } => {
+                positive(&format!("{p}.density"), *density)?;
+                if ogden.is_empty() {
+                    return Err(bad(format!("{p}.ogden"), "needs at least one term"));
+                }
+                for (k, t) in ogden.iter().enumerate() {
+                    let q = format!("{p}.ogden[{k}]");
+                    for (field, v) in [("mu", t.mu), ("alpha", t.alpha)] {
+                        if !v.is_finite() {
+                            return Err(bad(format!("{q}.{field}"), format!("{v} is not finite")));
+                        }
+                    }
+                    // Ogden's stability condition: each term stiffens in shear.
+                    if t.mu * t.alpha <= 0.0 {
+                        return Err(bad(
+                            q,
+                            format!("mu·alpha = {}·{} must be positive", t.mu, t.alpha),
+                        ));
+                    }
+                }
+                if !(poisson.is_finite() && *poisson > -1.0 && *poisson < 0.5) {
+                    return Err(bad(
+                        format!("{p}.poisson"),
+                        format!("{poisson} is outside (−1, 0.5)"),
+                    ));
+                }
+                for (k, t) in prony.iter().enumerate() {
+                    let q = format!("{p}.prony[{k}]");
+                    non_negative(&format!("{q}.shear_modulus"), t.shear_modulus)?;
+                    positive(&format!("{q}.decay"), t.decay)?;
+                }
+                if let Some(h) = hourglass {
+                    non_negative(&format!("{p}.hourglass"), *h)?;
+                }
+                let op = crate::fe::materials::OgdenProny {
+                    density: *density,
+                    ogden: ogden.clone(),
+                    poisson: *poisson,
+                    prony: prony.clone(),
+                };
+                op.validate().map_err(|e| bad(p.clone(), e.to_string()))?;
             }
             Material::Muscle(mm) => mm
                 .validate()

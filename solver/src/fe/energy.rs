@@ -36,7 +36,8 @@ pub enum Category {
     /// parallel-elastic parts, joint springs and penalty springs).
     Internal = 0,
     /// Viscous forces (dampers, muscle parallel damping, joint and penalty damping,
-    /// solid bulk viscosity).
+    /// solid bulk viscosity) and the dissipation of viscous solid materials (moved
+    /// here from internal by [`Energy::dissipate`]).
     Damping = 1,
     /// Hourglass forces of solid elements.
     Hourglass = 2,
@@ -52,7 +53,8 @@ pub struct Energies {
     /// The time these values belong to.
     pub time: f64,
     pub kinetic: f64,
-    /// Work done on the elements (elastic energy stored, minus the work muscles did).
+    /// Work done on the elements (elastic energy stored, minus the work muscles did;
+    /// without what viscous solid materials dissipated, which is in `damping`).
     pub internal: f64,
     pub damping: f64,
     pub hourglass: f64,
@@ -86,6 +88,15 @@ impl Energy {
         let c = category as usize;
         self.accumulated[c] += 0.5 * (before + after);
         self.lookahead[c] = after;
+    }
+
+    /// Books `amount` [J] of the internal forces' work as dissipated: moves it from
+    /// internal to damping (a viscous material's internal forces do work that is
+    /// partly stored, partly dissipated; only the material knows the split). Call
+    /// before [`Self::close`] with the dissipation over the step that ended at t_n.
+    pub fn dissipate(&mut self, amount: f64) {
+        self.accumulated[Category::Internal as usize] += amount;
+        self.accumulated[Category::Damping as usize] -= amount;
     }
 
     /// Closes step n: sets the energies at `time` from the whole-step kinetic energy

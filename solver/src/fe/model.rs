@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::fe::curve::Curve;
 use crate::fe::elements::muscle::MuscleMaterial;
+pub use crate::fe::materials::{OgdenTerm, PronyTerm};
 
 /// A whole model: mesh, materials, bodies, joints, loads, outputs and run control.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -80,6 +81,20 @@ pub enum Material {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         hourglass: Option<f64>,
     },
+    /// Hyper-viscoelastic soft tissue for `hex8` elements (`materials::ogden_prony`):
+    /// compressible Ogden terms `ogden` [{`mu` [Pa], `alpha`}], `poisson` in
+    /// (−1, 0.5) setting the bulk modulus from G₀ = ½ Σ μα, a Prony series in shear
+    /// `prony` [{`shear_modulus` [Pa], `decay` [1/s]}] (default none), `density`
+    /// [kg/m³], `hourglass` as for `neo_hookean`.
+    OgdenProny {
+        density: f64,
+        ogden: Vec<OgdenTerm>,
+        poisson: f64,
+        #[serde(default)]
+        prony: Vec<PronyTerm>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        hourglass: Option<f64>,
+    },
     /// Hill-type muscle group parameters (docs/model.md §3, Table 2), for `muscle` elements.
     Muscle(MuscleMaterial),
 }
@@ -109,7 +124,8 @@ pub enum ViaPoint {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Element {
-    /// 8-node hexahedron (node order as in `mesh::block`), `neo_hookean` material.
+    /// 8-node hexahedron (node order as in `mesh::block`), a `neo_hookean` or
+    /// `ogden_prony` material.
     Hex8 {
         nodes: [usize; 8],
         material: String,

@@ -29,7 +29,7 @@ use crate::fe::forces::discrete::add_discrete_forces;
 use crate::fe::forces::external::add_external_forces;
 use crate::fe::forces::joint::add_joint_forces;
 use crate::fe::forces::muscle::{add_muscle_forces, Muscle};
-use crate::fe::forces::solid::add_solid_forces;
+use crate::fe::forces::solid::{add_solid_forces, commit_viscous_states};
 use crate::fe::forces::{Forces, State};
 use crate::fe::joints::{JointForce, JointReport, JointState};
 use crate::fe::model::{Material, Model};
@@ -348,6 +348,9 @@ impl Simulation {
             &mut self.bodies,
             &mut self.energy,
         );
+        // The forces at x_n have been used: their viscous states become the
+        // committed ones that the evaluation at x_{n+1} starts from (forces/solid.rs).
+        commit_viscous_states(&mut self.elements.solids);
         update_positions(dt, self.time, &mut self.nodes, &mut self.bodies);
         self.time = if landed { limit } else { self.time + dt };
         self.steps += 1;
@@ -383,7 +386,14 @@ impl Simulation {
             bodies: &self.bodies,
         };
         let e = &mut self.elements;
-        add_solid_forces(&mut e.solids, &at, &mut self.forces, &mut self.stable)?;
+        // Solids with a viscous material evaluate Δt_{n−½} after their committed state.
+        add_solid_forces(
+            &mut e.solids,
+            &at,
+            self.dt_prev,
+            &mut self.forces,
+            &mut self.stable,
+        )?;
         add_muscle_forces(
             &mut e.muscles,
             &at,

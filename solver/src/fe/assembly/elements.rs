@@ -11,9 +11,9 @@ use crate::fe::elements::spring::Discrete;
 use crate::fe::error::SimError;
 use crate::fe::forces::discrete::DiscreteElement;
 use crate::fe::forces::muscle::Muscle;
-use crate::fe::forces::solid::Solid;
+use crate::fe::forces::solid::{Solid, SolidMaterial};
 use crate::fe::forces::PointRef;
-use crate::fe::materials::NeoHookean;
+use crate::fe::materials::{NeoHookean, NeoHookeanLaw, OgdenProny};
 use crate::fe::model::{Element, Material, Model, ViaPoint};
 use crate::fe::step::time_step::mass_scaling_factor;
 
@@ -152,22 +152,41 @@ fn solid(
     x: &[V3],
     tally: &mut NodeTally,
 ) -> Result<Solid, SimError> {
-    let Some(Material::NeoHookean {
-        density,
-        young,
-        poisson,
-        hourglass,
-    }) = model.materials.get(material)
-    else {
-        return Err(SimError::invalid(
-            format!("elements[{i}].material"),
-            "not a neo_hookean material",
-        ));
-    };
-    let material = NeoHookean {
-        density: *density,
-        young: *young,
-        poisson: *poisson,
+    let (material, density, hourglass) = match model.materials.get(material) {
+        Some(Material::NeoHookean {
+            density,
+            young,
+            poisson,
+            hourglass,
+        }) => {
+            let law = NeoHookeanLaw::from(&NeoHookean {
+                density: *density,
+                young: *young,
+                poisson: *poisson,
+            });
+            (SolidMaterial::NeoHookean(law), *density, hourglass)
+        }
+        Some(Material::OgdenProny {
+            density,
+            ogden,
+            poisson,
+            prony,
+            hourglass,
+        }) => {
+            let op = OgdenProny {
+                density: *density,
+                ogden: ogden.clone(),
+                poisson: *poisson,
+                prony: prony.clone(),
+            };
+            (SolidMaterial::ogden_prony(op), *density, hourglass)
+        }
+        _ => {
+            return Err(SimError::invalid(
+                format!("elements[{i}].material"),
+                "not a neo_hookean or ogden_prony material",
+            ))
+        }
     };
     let hourglass = hourglass.map_or_else(HourglassControl::default, |c| HourglassControl {
         coefficient: c,
@@ -175,30 +194,32 @@ fn solid(
     let reference = nodes.map(|k| x[k]);
     let hex = Hex8::new(&reference)
         .map_err(|e| SimError::invalid(format!("elements[{i}]"), e.to_string()))?;
-    let lumped = hex.lumped_masses(material.density);
-    let mut mass_factor = 1.0;
-    if let Some(target) = model.control.mass_scaling_dt {
-        // Scaled once, from the element's stable step in the reference configuration.
-        let rest = hex
-            .compute(&reference, &[V3::zeros(); 8], &material, &hourglass)
-            .map_err(|e| SimError::invalid(format!("elements[{i}]"), e.to_string()))?;
-        mass_factor =
-            mass_scaling_factor(target, model.control.safety_factor, rest.critical_dt_bound);
-    }
-    for (k, &node) in nodes.iter().enumerate() {
-        tally.mass[node] += lumped[k] * mass_factor;
-        tally.added_mass += lumped[k] * (mass_factor - 1.0);
-        tally.used[node] = true;
-    }
-    Ok(Solid {
+    let lumped = hex.lumped_masses(density);
+    let mut solid = Solid {
         element: i,
         nodes: *nodes,
         hex,
         material,
         hourglass,
-        mass_factor,
+        mass_factor: 1.0,
         volume_ratio: 1.0,
-    })
+    };
+    if let Some(target) = model.control.mass_scaling_dt {
+        // Scaled once, from the element's stable step in the reference configuration
+        // (an evaluation with Δt = 0 leaves a viscous state unchanged).
+        let (rest, _) = solid
+            .evaluate(&reference, &[V3::zeros(); 8], 0.0)
+            .map_err(|e| SimError::invalid(format!("elements[{i}]"), e.to_string()))?;
+        solid.mass_factor =
+            mass_scaling_factor(target, model.control.safety_factor, rest.critical_dt_bound);
+    }
+    let mass_factor = solid.mass_factor;
+    for (k, &node) in nodes.iter().enumerate() {
+        tally.mass[node] += lumped[k] * mass_factor;
+        tally.added_mass += lumped[k] * (mass_factor - 1.0);
+        tally.used[node] = true;
+    }
+    Ok(solid)
 }
 
 #[cfg(test)]

@@ -31,7 +31,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::fe::materials::NeoHookean;
+use crate::fe::materials::{NeoHookean, NeoHookeanLaw, SolidLaw};
 
 /// Natural coordinates (ξ, η, ζ) of the eight nodes.
 pub const NATURAL_COORDINATES: [[f64; 3]; 8] = [
@@ -199,7 +199,8 @@ pub struct Hex8Response {
     pub critical_dt_bound: f64,
     /// J = det F at the centre (current / reference volume).
     pub volume_ratio: f64,
-    /// Recoverable elastic energy (J): V₀ W(F) + the hourglass energy.
+    /// Stored energy (J): V₀ W(F) + the hourglass energy (for a viscous law W
+    /// includes the energy held in its Maxwell springs).
     pub strain_energy: f64,
     /// The hourglass part of `strain_energy` (J).
     pub hourglass_energy: f64,
@@ -391,13 +392,29 @@ impl Hex8 {
     }
 
     /// Internal forces, stable time step and energies at current positions `x`
-    /// and velocities `v`. `mat` must have passed [`NeoHookean::validate`]
-    /// (checked once by the deck layer, not per call). No heap allocation.
+    /// and velocities `v`, for the Neo-Hookean material. `mat` must have passed
+    /// [`NeoHookean::validate`] (checked once by the deck layer, not per call).
+    /// No heap allocation.
     pub fn compute(
         &self,
         x: &[Vector3<f64>; 8],
         v: &[Vector3<f64>; 8],
         mat: &NeoHookean,
+        hg: &HourglassControl,
+    ) -> Result<Hex8Response, Hex8Error> {
+        self.compute_with(x, v, &mut NeoHookeanLaw::from(mat), hg)
+    }
+
+    /// [`Self::compute`] for any constitutive law: `law` gives P(F) and the stored
+    /// energy density (a viscous law advances its state in that call, once per
+    /// call), and the moduli for the wave speed, the stable-step bound and the
+    /// hourglass stiffness (a viscous law's instantaneous ones, so that the step
+    /// is stable for the stiffest response). No heap allocation.
+    pub fn compute_with<L: SolidLaw>(
+        &self,
+        x: &[Vector3<f64>; 8],
+        v: &[Vector3<f64>; 8],
+        law: &mut L,
         hg: &HourglassControl,
     ) -> Result<Hex8Response, Hex8Error> {
         // 1. Kinematics at the centre.
@@ -424,12 +441,9 @@ impl Hex8 {
             .ok_or(Hex8Error::Inverted { jacobian: 0.0 })?;
         let f_inv_t = f_inv.transpose();
 
-        // 2. Neo-Hookean stress, P = μ(F − F⁻ᵀ) + λ ln J F⁻ᵀ.
-        let lame = mat.lame_constants();
-        let ln_j = j.ln();
-        let p = (f - f_inv_t) * lame.mu + f_inv_t * (lame.lambda * ln_j);
-        let energy_density = 0.5 * lame.mu * (f.norm_squared() - 3.0) - lame.mu * ln_j
-            + 0.5 * lame.lambda * ln_j * ln_j;
+        // 2. The material's stress P(F) and stored energy density.
+        let moduli = law.moduli();
+        let (p, energy_density) = law.stress(&f, &f_inv_t, j);
 
         // 3. Characteristic length from the current geometry (LS-DYNA: V / A_max).
         let mut max_area: f64 = 0.0;
@@ -439,14 +453,14 @@ impl Hex8 {
             max_area = max_area.max(0.5 * d1.cross(&d2).norm());
         }
         let length = j * self.volume / max_area;
-        // c = sqrt((λ + 2μ)/ρ), as NeoHookean::wave_speed, without recomputing λ, μ.
-        let c = ((lame.lambda + 2.0 * lame.mu) / mat.density).sqrt();
+        // c = sqrt((λ + 2μ)/ρ), as NeoHookean::wave_speed / OgdenProny::wave_speed.
+        let c = ((moduli.lambda + 2.0 * moduli.mu) / moduli.density).sqrt();
 
         // 4. Bulk viscosity on compression: q = ρ l (Q1² l ε̇² − Q2 c ε̇), ε̇ = tr(Ḟ F⁻¹) < 0.
         let vol_rate = (f_dot * f_inv).trace();
         let (q_pressure, q_dt) = if vol_rate < 0.0 {
             let q1sq = BULK_VISCOSITY_QUADRATIC * BULK_VISCOSITY_QUADRATIC;
-            let q = mat.density
+            let q = moduli.density
                 * length
                 * (q1sq * length * vol_rate * vol_rate - BULK_VISCOSITY_LINEAR * c * vol_rate);
             (
@@ -464,8 +478,8 @@ impl Hex8 {
         let gram = f_inv_t * self.gradient_gram * f_inv;
         let row_max = (0..3).map(|i| gram.row(i).abs().sum()).fold(0.0, f64::max);
         let omega_sq =
-            j * self.volume * (lame.lambda.max(0.0) * gram.trace() + 2.0 * lame.mu * row_max)
-                / (mat.density * self.min_mass_per_density);
+            j * self.volume * (moduli.lambda.max(0.0) * gram.trace() + 2.0 * moduli.mu * row_max)
+                / (moduli.density * self.min_mass_per_density);
         let critical_dt_bound = 2.0 / omega_sq.sqrt() * viscous_reduction;
         // Cauchy −q I as a Piola stress: −q J F⁻ᵀ.
         let p_visc = f_inv_t * (-q_pressure * j);
@@ -483,15 +497,15 @@ impl Hex8 {
                 }
                 *q_a = frame.tr_mul(&m);
             }
-            let moduli = HourglassModuli {
-                young: mat.young,
-                shear: lame.mu,
-                poisson: mat.poisson,
+            let hourglass_moduli = HourglassModuli {
+                young: moduli.young,
+                shear: moduli.mu,
+                poisson: moduli.poisson,
             };
             let (w, g_local) = hourglass_energy_and_gradient(
                 &q,
                 self.inv_half_lengths,
-                moduli,
+                hourglass_moduli,
                 hg.coefficient * self.volume,
             );
             hourglass_energy = w;

@@ -8,7 +8,8 @@
 //! (`step/time_step.rs`) while their forces are evaluated, since both need the
 //! same state.
 //!
-//! - `solid.rs`: hexahedra (internal, hourglass and bulk-viscosity forces);
+//! - `solid.rs`: hexahedra (internal, hourglass and bulk-viscosity forces; the
+//!   viscous state of hyper-viscoelastic materials);
 //! - `muscle.rs`: Hill-type muscles along their polyline paths;
 //! - `discrete.rs`: springs and dampers between two nodes;
 //! - `joint.rs`: penalty pairs and joint springs/dampers on the bodies;
@@ -69,6 +70,10 @@ pub(crate) struct State<'a> {
 pub(crate) struct Forces {
     pub nodal: [Vec<V3>; CATEGORIES],
     pub body: Vec<[Wrench; CATEGORIES]>,
+    /// Energy [J] the solids' viscous materials dissipated over the step that led to
+    /// this state: part of the internal forces' work that is not stored; the energy
+    /// account moves it from internal to damping (`Energy::dissipate`).
+    pub solid_dissipation: f64,
 }
 
 impl Forces {
@@ -77,6 +82,7 @@ impl Forces {
         Forces {
             nodal: std::array::from_fn(|_| vec![V3::zeros(); nodes]),
             body: vec![[Wrench::default(); CATEGORIES]; bodies],
+            solid_dissipation: 0.0,
         }
     }
     pub(crate) fn clear(&mut self) {
@@ -86,6 +92,7 @@ impl Forces {
         self.body
             .iter_mut()
             .for_each(|w| *w = [Wrench::default(); CATEGORIES]);
+        self.solid_dissipation = 0.0;
     }
     /// Adds force `f` acting at `x` on a node or (directly) on a body.
     pub(crate) fn apply(&mut self, bodies: &[Body], at: PointRef, x: &V3, f: V3, cat: Category) {

@@ -1,12 +1,62 @@
 //! Solid elements at run time: the hexahedron's internal, hourglass and
-//! bulk-viscosity forces on its nodes, and its stable step.
+//! bulk-viscosity forces on its nodes, its stable step, and the viscous state of
+//! a hyper-viscoelastic material.
+//!
+//! **When the viscous state advances.** The forces are evaluated at x_n for step n,
+//! and again at the same state whenever something invalidates the cached forces
+//! without moving the nodes (a new muscle activation; queries such as
+//! `joint_report`, `element_force` or `record` only evaluate when the cache is
+//! invalid, i.e. once per state). So an evaluation must not advance the Maxwell
+//! stresses by itself. Each solid keeps a **committed** state (at x_{n−1}, the
+//! state the last step started from) and a **trial** one: every evaluation at x_n
+//! recomputes the trial from the committed state with the step that led to x_n,
+//! Δt_{n−½} (`Simulation` passes its last step; 0 at t = 0), so evaluating twice
+//! gives the same result; the step, once it has used the forces at x_n, commits
+//! the trial ([`commit_viscous_states`]). An explicit commit rather than a
+//! time-keyed rule keeps "once per step" visible in `Simulation::step_within`.
 
-use crate::fe::elements::hex8::{Hex8, Hex8Error, HourglassControl};
+use crate::fe::elements::hex8::{Hex8, Hex8Error, Hex8Response, HourglassControl};
 use crate::fe::energy::Category;
 use crate::fe::error::SimError;
 use crate::fe::forces::{Forces, State};
-use crate::fe::materials::NeoHookean;
+use crate::fe::materials::{
+    ElementModuli, NeoHookeanLaw, OgdenProny, OgdenPronyStep, ViscousState,
+};
 use crate::fe::step::StableStep;
+
+/// A solid's material at run time, with its state.
+#[derive(Clone, Debug)]
+pub(crate) enum SolidMaterial {
+    NeoHookean(NeoHookeanLaw),
+    /// Boxed (allocated once, at set-up): it is several times the size of the
+    /// elastic law.
+    OgdenProny(Box<ViscousSolid>),
+}
+
+/// A hyper-viscoelastic material with its committed and trial states.
+#[derive(Clone, Debug)]
+pub(crate) struct ViscousSolid {
+    pub material: OgdenProny,
+    /// `material.element_moduli()`, computed once.
+    pub moduli: ElementModuli,
+    /// The viscous state at the start of the current step (x_{n−1}).
+    pub committed: ViscousState,
+    /// The viscous state at the last evaluation (x_n), from `committed`.
+    pub trial: ViscousState,
+}
+
+impl SolidMaterial {
+    /// The Ogden–Prony material at rest (no Maxwell stress).
+    pub(crate) fn ogden_prony(material: OgdenProny) -> SolidMaterial {
+        let state = material.initial_state();
+        SolidMaterial::OgdenProny(Box::new(ViscousSolid {
+            moduli: material.element_moduli(),
+            committed: state.clone(),
+            trial: state,
+            material,
+        }))
+    }
+}
 
 /// A hex8 element at run time.
 #[derive(Clone, Debug)]
@@ -15,7 +65,7 @@ pub(crate) struct Solid {
     pub element: usize,
     pub nodes: [usize; 8],
     pub hex: Hex8,
-    pub material: NeoHookean,
+    pub material: SolidMaterial,
     pub hourglass: HourglassControl,
     /// Mass-scaling factor on the element's mass (1 = none).
     pub mass_factor: f64,
@@ -23,32 +73,67 @@ pub(crate) struct Solid {
     pub volume_ratio: f64,
 }
 
+impl Solid {
+    /// Evaluates the element at nodal positions `x` and velocities `v`, `dt` after
+    /// the committed viscous state (ignored by an elastic material); returns the
+    /// response and the energy the material dissipated over `dt` [J].
+    pub(crate) fn evaluate(
+        &mut self,
+        x: &[nalgebra::Vector3<f64>; 8],
+        v: &[nalgebra::Vector3<f64>; 8],
+        dt: f64,
+    ) -> Result<(Hex8Response, f64), Hex8Error> {
+        match &mut self.material {
+            SolidMaterial::NeoHookean(law) => {
+                let r = self.hex.compute_with(x, v, law, &self.hourglass)?;
+                Ok((r, 0.0))
+            }
+            SolidMaterial::OgdenProny(viscous) => {
+                let ViscousSolid {
+                    material,
+                    moduli,
+                    committed,
+                    trial,
+                } = viscous.as_mut();
+                // Same length: copies in place, no allocation.
+                trial.maxwell.clone_from(&committed.maxwell);
+                trial.dev_green = committed.dev_green;
+                let mut law = OgdenPronyStep::new(material, *moduli, dt, trial);
+                let r = self.hex.compute_with(x, v, &mut law, &self.hourglass)?;
+                Ok((r, law.dissipated() * self.hex.volume()))
+            }
+        }
+    }
+}
+
 /// Adds every solid's forces (the element returns f_int; the nodes receive −f_int,
 /// split into internal, hourglass and damping parts) and limits the stable step.
+/// `dt` is the step that led to this state (Δt_{n−½}, 0 at the start): the viscous
+/// materials evaluate their trial state that long after the committed one, and
+/// the energy their dashpots dissipated over it goes to `forces.solid_dissipation`.
 pub(crate) fn add_solid_forces(
     solids: &mut [Solid],
     at: &State,
+    dt: f64,
     forces: &mut Forces,
     stable: &mut StableStep,
 ) -> Result<(), SimError> {
     for solid in solids.iter_mut() {
         let xs = solid.nodes.map(|k| at.nodes.x[k]);
         let vs = solid.nodes.map(|k| at.nodes.v[k]);
-        let r = solid
-            .hex
-            .compute(&xs, &vs, &solid.material, &solid.hourglass)
-            .map_err(|e| match e {
-                Hex8Error::Inverted { jacobian } => SimError::InvertedElement {
-                    time: at.time,
-                    element: solid.element,
-                    jacobian,
-                },
-                other => SimError::Element {
-                    time: at.time,
-                    element: solid.element,
-                    reason: other.to_string(),
-                },
-            })?;
+        let (r, dissipated) = solid.evaluate(&xs, &vs, dt).map_err(|e| match e {
+            Hex8Error::Inverted { jacobian } => SimError::InvertedElement {
+                time: at.time,
+                element: solid.element,
+                jacobian,
+            },
+            other => SimError::Element {
+                time: at.time,
+                element: solid.element,
+                reason: other.to_string(),
+            },
+        })?;
+        forces.solid_dissipation += dissipated;
         for (i, &k) in solid.nodes.iter().enumerate() {
             let hg = r.hourglass_forces[i];
             let bulk = r.bulk_viscosity_forces[i];
@@ -68,9 +153,23 @@ pub(crate) fn add_solid_forces(
     Ok(())
 }
 
+/// Makes the trial viscous states (from the forces at x_n) the committed ones:
+/// called once per step, after the step has used those forces.
+pub(crate) fn commit_viscous_states(solids: &mut [Solid]) {
+    for solid in solids.iter_mut() {
+        if let SolidMaterial::OgdenProny(viscous) = &mut solid.material {
+            let ViscousSolid {
+                committed, trial, ..
+            } = viscous.as_mut();
+            std::mem::swap(committed, trial);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fe::materials::NeoHookean;
     use crate::fe::test_models::{evaluate_term, free_nodes, unit_cube};
     use nalgebra::Vector3;
 
@@ -85,11 +184,11 @@ mod tests {
             element,
             nodes: connectivity,
             hex: Hex8::new(&reference).unwrap(),
-            material: NeoHookean {
+            material: SolidMaterial::NeoHookean(NeoHookeanLaw::from(&NeoHookean {
                 density: 1000.0,
                 young: 1e6,
                 poisson: 0.3,
-            },
+            })),
             hourglass: HourglassControl::default(),
             mass_factor,
             volume_ratio: 1.0,
@@ -106,7 +205,7 @@ mod tests {
         let nodes = free_nodes(&x.iter().map(|p| (*p, 1.0)).collect::<Vec<_>>());
         let mut solids = [solid];
         let (forces, stable) = evaluate_term(&nodes, &[], time, |at, forces, stable| {
-            add_solid_forces(&mut solids, at, forces, stable)
+            add_solid_forces(&mut solids, at, 0.0, forces, stable)
         })?;
         let [solid] = solids;
         Ok((solid, forces, stable))
@@ -139,13 +238,9 @@ mod tests {
         // Δt_e ∝ sqrt(mass): four times the mass, twice the element's own bound.
         let (solid, x) = cube_solid(5, 4.0);
         let reference: [V3; 8] = solid.nodes.map(|k| x[k]);
-        let rest = solid.hex.compute(
-            &reference,
-            &[V3::zeros(); 8],
-            &solid.material,
-            &solid.hourglass,
-        );
-        let bound = rest.unwrap().critical_dt_bound;
+        let mut probe = solid.clone();
+        let (rest, _) = probe.evaluate(&reference, &[V3::zeros(); 8], 0.0).unwrap();
+        let bound = rest.critical_dt_bound;
         let (_, _, stable) = evaluate(solid, &x, 0.0).unwrap();
         assert_eq!(stable.dt, 2.0 * bound);
         // Named by its index in the model's element list, not among the solids.

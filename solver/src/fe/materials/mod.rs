@@ -5,8 +5,10 @@
 //! plain serde struct, the law works on precomputed constants ([`neo_hookean::Lame`])
 //! so that the element loop does not recompute them per evaluation.
 
+pub mod law;
 pub mod neo_hookean;
 pub mod ogden_prony;
 
+pub use law::{ElementModuli, NeoHookeanLaw, OgdenPronyStep, SolidLaw};
 pub use neo_hookean::{Lame, MaterialError, NeoHookean};
 pub use ogden_prony::{OgdenProny, OgdenTerm, PronyTerm, ViscousState};

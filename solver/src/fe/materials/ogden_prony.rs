@@ -83,6 +83,11 @@ pub struct OgdenResponse {
     pub first_piola: Matrix3<f64>,
     /// Stored energy per unit reference volume: W(F) + Σ |H_m|²/(4G_m) [J/m³].
     pub stored_energy_density: f64,
+    /// Energy per unit reference volume the dashpots dissipated over this step
+    /// [J/m³] (≥ 0; 0 for `dt = 0`): the work Σ ∫ H_m : dev Ė dt on the Maxwell terms
+    /// minus the change of their stored energy, both exact for the strain linear in
+    /// time over the step that the update assumes.
+    pub dissipated_energy_density: f64,
 }
 
 impl OgdenProny {
@@ -231,6 +236,7 @@ impl OgdenProny {
         let delta = dev_green - state.dev_green;
         let mut viscous = Matrix3::zeros();
         let mut stored = w;
+        let mut dissipated = 0.0;
         for (h, p) in state.maxwell.iter_mut().zip(&self.prony) {
             if dt > 0.0 {
                 let x = p.decay * dt;
@@ -241,7 +247,26 @@ impl OgdenProny {
                 } else {
                     1.0 - 0.5 * x
                 };
+                let before = *h;
                 *h = *h * decay + delta * (2.0 * p.shear_modulus * weight);
+                if p.shear_modulus > 0.0 {
+                    // With ė = Δe/Δt constant, H(τ) = C + (H₀ − C) e^(−βτ), C = 2GΔe/x:
+                    // ∫ H dτ = Δt [H₀ w + 2G Δe (1 − w)/x], w = (1 − e^(−x))/x, so the
+                    // work on the term is Δe : [H₀ w + 2G Δe (1 − w)/x]; what it does not
+                    // store, (|H₁|² − |H₀|²)/(4G), its dashpot dissipated
+                    // (= ∫ β|H|²/(2G) dτ ≥ 0).
+                    let one_minus_w_over_x = if x > 1e-3 {
+                        (x + (-x).exp_m1()) / (x * x)
+                    } else {
+                        0.5 - x / 6.0 + x * x / 24.0 - x * x * x / 120.0
+                    };
+                    let work = delta.dot(
+                        &(before * weight + delta * (2.0 * p.shear_modulus * one_minus_w_over_x)),
+                    );
+                    let stored_change =
+                        (h.norm_squared() - before.norm_squared()) / (4.0 * p.shear_modulus);
+                    dissipated += work - stored_change;
+                }
             }
             viscous += *h;
             if p.shear_modulus > 0.0 {
@@ -254,6 +279,7 @@ impl OgdenProny {
         OgdenResponse {
             first_piola: elastic + f * viscous,
             stored_energy_density: stored,
+            dissipated_energy_density: dissipated,
         }
     }
 }
@@ -494,6 +520,7 @@ mod tests {
             let mut state = m.initial_state();
             let dt = 1e-4;
             let (mut work, mut stored, mut peak) = (0.0, 0.0, 0.0_f64);
+            let mut reported = 0.0;
             let mut f_prev = Matrix3::identity();
             let mut p_prev = Matrix3::zeros();
             for k in 1..=2000 {
@@ -505,9 +532,17 @@ mod tests {
                 f_prev = f;
                 p_prev = r.first_piola;
                 stored = r.stored_energy_density;
+                reported += r.dissipated_energy_density;
+                assert!(r.dissipated_energy_density >= 0.0, "step {k}");
                 peak = peak.max(stored);
             }
             let dissipated = work - stored;
+            // What the update reports step by step is the same dissipation, up to the
+            // trapezoidal quadrature of the work here (O(Δt²)).
+            assert!(
+                (reported - dissipated).abs() < 1e-4 * peak,
+                "reported {reported} vs work − stored {dissipated}"
+            );
             if viscous {
                 assert!(
                     dissipated > 0.1 * peak && dissipated <= work,

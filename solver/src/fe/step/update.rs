@@ -118,6 +118,11 @@ pub(crate) fn update_velocities(
     {
         energy.add_work(cat, before[c], after[c]);
     }
+    // The viscous solids' dissipation over the step that ended at t_n (skipped when
+    // zero so that models without one keep their exact energy sums).
+    if forces.solid_dissipation != 0.0 {
+        energy.dissipate(forces.solid_dissipation);
+    }
     energy.close(time, kinetic, jump);
 }
 
