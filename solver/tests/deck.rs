@@ -98,7 +98,7 @@ fn semantic_errors_name_their_paths() {
 
 #[test]
 fn decks_round_trip() {
-    for name in ["mass_spring.json", "pendulum.json"] {
+    for name in ["mass_spring.json", "pendulum.json", "beam_pair.json"] {
         let model = deck::load(deck_path(name)).unwrap();
         let again = deck::from_str("round trip", &deck::to_string(&model)).unwrap();
         assert_eq!(model, again, "{name}");
@@ -111,7 +111,7 @@ fn mutated_decks_never_panic() {
     // could hold: each either loads (and then builds and runs a few steps) or gives
     // a typed error; a panic fails the test.
     let bad = ["-1", "0", "1e308", "-1e308", "9999", "0.5", "1.0e-300", "2"];
-    for name in ["mass_spring.json", "pendulum.json"] {
+    for name in ["mass_spring.json", "pendulum.json", "beam_pair.json"] {
         let text = std::fs::read_to_string(deck_path(name)).unwrap();
         let bytes = text.as_bytes();
         let mut spans = Vec::new();

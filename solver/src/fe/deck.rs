@@ -9,8 +9,11 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
+use crate::fe::elements::beam::Beam;
 use crate::fe::error::DeckError;
-use crate::fe::model::{Element, Joint, JointSpring, Load, Material, Model, Motion, ViaPoint};
+use crate::fe::model::{
+    BeamSectionDef, Element, Joint, JointSpring, Load, Material, Model, Motion, ViaPoint,
+};
 
 /// Reads, parses and validates a deck.
 pub fn load(path: impl AsRef<Path>) -> Result<Model, DeckError> {
@@ -281,6 +284,16 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 c.node(format!("{p}.node"), *node)?;
                 non_negative(&format!("{p}.mass"), *mass)?;
             }
+            Element::Beam {
+                bodies,
+                ends,
+                up,
+                section,
+                part,
+            } => {
+                beam(&c, &p, bodies, ends, up, section)?;
+                c.part(format!("{p}.part"), part)?;
+            }
         }
     }
     let mut owner = vec![None; model.nodes.len()];
@@ -476,6 +489,90 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
     }
     if let Some(t) = ctl.energy_error_threshold {
         positive("control.energy_error_threshold", t)?;
+    }
+    Ok(())
+}
+
+/// A beam: two different bodies, two distinct ends, an `up` off the beam's line and
+/// a section of positive values (a tube's wall at most its radius).
+fn beam(
+    c: &Checker,
+    p: &str,
+    bodies: &[usize; 2],
+    ends: &[Vector3<f64>; 2],
+    up: &Vector3<f64>,
+    section: &BeamSectionDef,
+) -> Result<(), DeckError> {
+    c.body(format!("{p}.bodies[0]"), bodies[0])?;
+    c.body(format!("{p}.bodies[1]"), bodies[1])?;
+    if bodies[0] == bodies[1] {
+        return Err(bad(
+            format!("{p}.bodies[1]"),
+            "both ends are on the same body",
+        ));
+    }
+    finite_vec(&format!("{p}.ends[0]"), &ends[0])?;
+    finite_vec(&format!("{p}.ends[1]"), &ends[1])?;
+    finite_vec(&format!("{p}.up"), up)?;
+    let s = format!("{p}.section");
+    match section {
+        BeamSectionDef::Tube {
+            outer_diameter,
+            wall,
+            young,
+            poisson,
+        } => {
+            let s = format!("{s}.tube");
+            positive(&format!("{s}.outer_diameter"), *outer_diameter)?;
+            positive(&format!("{s}.wall"), *wall)?;
+            if *wall > 0.5 * outer_diameter {
+                return Err(bad(
+                    format!("{s}.wall"),
+                    format!("{wall} is thicker than the radius {}", 0.5 * outer_diameter),
+                ));
+            }
+            positive(&format!("{s}.young"), *young)?;
+            if !(poisson.is_finite() && *poisson > -1.0 && *poisson <= 0.5) {
+                return Err(bad(
+                    format!("{s}.poisson"),
+                    format!("{poisson} is outside (−1, 0.5]"),
+                ));
+            }
+        }
+        BeamSectionDef::Explicit {
+            young,
+            shear_modulus,
+            area,
+            second_moments,
+            torsion,
+        } => {
+            let s = format!("{s}.explicit");
+            positive(&format!("{s}.young"), *young)?;
+            positive(&format!("{s}.shear_modulus"), *shear_modulus)?;
+            positive(&format!("{s}.area"), *area)?;
+            positive(&format!("{s}.second_moments[0]"), second_moments[0])?;
+            positive(&format!("{s}.second_moments[1]"), second_moments[1])?;
+            positive(&format!("{s}.torsion"), *torsion)?;
+        }
+    }
+    let length = (ends[1] - ends[0]).norm();
+    if !length.is_finite() {
+        return Err(bad(format!("{p}.ends[1]"), "the length is not finite"));
+    }
+    if length == 0.0 {
+        return Err(bad(
+            format!("{p}.ends[1]"),
+            "both ends are at the same point (zero length)",
+        ));
+    }
+    if Beam::new(ends[0], ends[1], *up, section.section()).is_none() {
+        return Err(bad(
+            format!("{p}.up"),
+            format!(
+                "[{}, {}, {}] is zero or parallel to the beam",
+                up.x, up.y, up.z
+            ),
+        ));
     }
     Ok(())
 }

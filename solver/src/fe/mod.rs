@@ -20,6 +20,7 @@ mod step;
 mod test_models;
 
 pub use error::{DeckError, SimError};
+pub use forces::beam::BeamElement;
 pub use forces::muscle::Muscle;
 pub use forces::PointRef;
 pub use model::Model;

@@ -11,6 +11,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::fe::curve::Curve;
+use crate::fe::elements::beam::BeamSection;
 use crate::fe::elements::muscle::MuscleMaterial;
 
 /// A whole model: mesh, materials, bodies, joints, loads, outputs and run control.
@@ -168,6 +169,71 @@ pub enum Element {
     },
     /// A point mass [kg] added to a node.
     PointMass { node: usize, mass: f64 },
+    /// A co-rotational Euler–Bernoulli beam between two rigid bodies
+    /// (`elements/beam.rs`). `ends` are the global positions of its two ends in the
+    /// initial configuration, end k fixed to body `bodies[k]`; `up` (not along the
+    /// beam) fixes the section axes (e₃ = e₁ × up, e₂ = e₃ × e₁). The beam is
+    /// massless: the mass and inertia of what it models belong to the bodies it joins.
+    Beam {
+        bodies: [usize; 2],
+        ends: [Vector3<f64>; 2],
+        up: Vector3<f64>,
+        section: BeamSectionDef,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        part: Option<String>,
+    },
+}
+
+/// A beam's section and material: `{"tube": {...}}` (a circular tube of an isotropic
+/// material) or `{"explicit": {...}}` (the section values themselves). SI units.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum BeamSectionDef {
+    /// Outer diameter and wall [m], Young's modulus [Pa], Poisson's ratio:
+    /// A = π/4 (D² − d²), I₂ = I₃ = π/64 (D⁴ − d⁴), J = 2I, G = E/(2(1 + ν)), d = D − 2·wall.
+    Tube {
+        outer_diameter: f64,
+        wall: f64,
+        young: f64,
+        poisson: f64,
+    },
+    /// E [Pa], G [Pa], A [m²], `second_moments` = [I₂, I₃] about e₂, e₃ [m⁴] and
+    /// the torsion constant J [m⁴].
+    Explicit {
+        young: f64,
+        shear_modulus: f64,
+        area: f64,
+        second_moments: [f64; 2],
+        torsion: f64,
+    },
+}
+
+impl BeamSectionDef {
+    /// The element's section.
+    pub fn section(&self) -> BeamSection {
+        match *self {
+            BeamSectionDef::Tube {
+                outer_diameter,
+                wall,
+                young,
+                poisson,
+            } => BeamSection::tube(outer_diameter, wall, young, poisson),
+            BeamSectionDef::Explicit {
+                young,
+                shear_modulus,
+                area,
+                second_moments,
+                torsion,
+            } => BeamSection {
+                young,
+                shear_modulus,
+                area,
+                i2: second_moments[0],
+                i3: second_moments[1],
+                torsion,
+            },
+        }
+    }
 }
 
 /// A lump of mass added to a rigid body: `mass` [kg] at `center` with `inertia`

@@ -85,6 +85,7 @@ pub(crate) fn columns(o: &Outputs, elements: &Elements) -> Vec<String> {
             Slot::Muscle(_) => &["force", "length", "velocity", "activation"],
             Slot::Discrete(_) => &["force", "length"],
             Slot::Solid(_) => &["volume_ratio"],
+            Slot::Beam(_) => &["force", "energy"],
             Slot::PointMass => &[],
         };
         for q in qs {
@@ -157,6 +158,10 @@ pub(crate) fn row(
                 row.extend([d.force, d.length]);
             }
             Slot::Solid(s) => row.push(elements.solids[s].volume_ratio),
+            Slot::Beam(b) => {
+                let b = &elements.beams[b];
+                row.extend([b.axial_force, b.energy]);
+            }
             Slot::PointMass => {}
         }
     }

@@ -4,7 +4,7 @@
 //! One step, in the order of explicit codes (OpenRadioss `resol`):
 //!
 //! 1. **forces** at x_n (rates from v_{n−½}): solids, muscles, discrete elements,
-//!    joints, loads; each element also reports its stable step (`forces/`);
+//!    beams, joints, loads; each element also reports its stable step (`forces/`);
 //! 2. **time step** Δt_{n+½} = safety · min(element steps), bounded by `dt_max`,
 //!    shortened to land exactly on a requested time (`step/time_step.rs`);
 //! 3. **velocities** v_{n+½} = v_{n−½} + Δt_n M⁻¹ f_n, Δt_n = ½(Δt_{n−½} + Δt_{n+½})
@@ -25,6 +25,7 @@ use crate::fe::deck;
 use crate::fe::elements::muscle::PathPoint;
 use crate::fe::energy::{Energies, Energy};
 use crate::fe::error::SimError;
+use crate::fe::forces::beam::{add_beam_forces, BeamElement};
 use crate::fe::forces::discrete::add_discrete_forces;
 use crate::fe::forces::external::add_external_forces;
 use crate::fe::forces::joint::add_joint_forces;
@@ -195,17 +196,31 @@ impl Simulation {
             _ => None,
         }
     }
+    /// The beam of model element `element` (strain energy and axial force at the
+    /// last force evaluation).
+    pub fn beam(&self, element: usize) -> Option<&BeamElement> {
+        match self.elements.slots.get(element)? {
+            Slot::Beam(b) => self.elements.beams.get(*b),
+            _ => None,
+        }
+    }
+    /// The strain energy stored in all beams at the current state [J].
+    pub fn beam_energy(&mut self) -> Result<f64, SimError> {
+        self.ensure_forces()?;
+        Ok(self.elements.beams.iter().map(|b| b.energy).sum())
+    }
     pub fn muscles(&self) -> &[Muscle] {
         &self.elements.muscles
     }
-    /// Axial force [N] of a muscle or discrete element at the current state.
+    /// Axial force [N] of a muscle, discrete or beam element at the current state.
     pub fn element_force(&mut self, element: usize) -> Result<f64, SimError> {
         self.ensure_forces()?;
         match self.elements.slots.get(element) {
             Some(Slot::Muscle(m)) => Ok(self.elements.muscles[*m].state.force),
             Some(Slot::Discrete(d)) => Ok(self.elements.discretes[*d].force),
+            Some(Slot::Beam(b)) => Ok(self.elements.beams[*b].axial_force),
             _ => Err(SimError::NoSuch {
-                what: "muscle or discrete element",
+                what: "muscle, discrete or beam element",
                 index: element,
             }),
         }
@@ -393,6 +408,12 @@ impl Simulation {
             &mut self.scratch_gradients,
         )?;
         add_discrete_forces(&mut e.discretes, &at, &mut self.forces, &mut self.stable)?;
+        add_beam_forces(
+            &mut e.beams,
+            &self.bodies,
+            &mut self.forces,
+            &mut self.stable,
+        );
         add_joint_forces(
             &mut self.joints,
             &self.bodies,

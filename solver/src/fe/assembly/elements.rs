@@ -1,14 +1,17 @@
 //! Model elements → run-time elements (`forces/`), each lumping its mass onto its
 //! nodes: a hex8 its row-sum masses ρ∫N_I dV (times its mass-scaling factor), a
-//! muscle half its mass at each end, a point mass all of it on its node.
+//! muscle half its mass at each end, a point mass all of it on its node; a beam
+//! (between two bodies) is massless.
 
 use nalgebra::Vector3;
 
 use crate::fe::assembly::{Elements, NodeTally, Slot};
+use crate::fe::elements::beam::Beam;
 use crate::fe::elements::hex8::{Hex8, HourglassControl};
 use crate::fe::elements::muscle::{MuscleGeometry, MuscleState};
 use crate::fe::elements::spring::Discrete;
 use crate::fe::error::SimError;
+use crate::fe::forces::beam::BeamElement;
 use crate::fe::forces::discrete::DiscreteElement;
 use crate::fe::forces::muscle::Muscle;
 use crate::fe::forces::solid::Solid;
@@ -124,6 +127,30 @@ impl Elements {
             Element::PointMass { node, mass: m } => {
                 tally.mass[*node] += m;
                 Slot::PointMass
+            }
+            Element::Beam {
+                bodies,
+                ends,
+                up,
+                section,
+                ..
+            } => {
+                // Massless: it adds nothing to nodes or bodies.
+                let beam =
+                    Beam::new(ends[0], ends[1], *up, section.section()).ok_or_else(|| {
+                        SimError::invalid(format!("elements[{i}].up"), "parallel to the beam")
+                    })?;
+                self.beams.push(BeamElement {
+                    element: i,
+                    bodies: *bodies,
+                    // Offsets need the bodies: resolved (from the global positions) later.
+                    offsets: *ends,
+                    beam,
+                    shares: [1.0, 1.0],
+                    energy: 0.0,
+                    axial_force: 0.0,
+                });
+                Slot::Beam(self.beams.len() - 1)
             }
         })
     }

@@ -3,7 +3,7 @@
 //!
 //! Every element becomes its run-time form and lumps its mass onto its nodes
 //! (`elements.rs`), rigid bodies take their mass and inertia from the final node
-//! masses, via points on bodies become body-frame offsets, and joints are set up in
+//! masses, via points and beam ends on bodies become body-frame offsets, and joints are set up in
 //! the initial configuration. What the deck checks cannot see (a free node that
 //! something acts on but has no mass, a massless free body) is an error naming the
 //! deck path.
@@ -12,6 +12,7 @@ use nalgebra::Vector3;
 
 use crate::fe::deck;
 use crate::fe::error::SimError;
+use crate::fe::forces::beam::BeamElement;
 use crate::fe::forces::discrete::DiscreteElement;
 use crate::fe::forces::muscle::Muscle;
 use crate::fe::forces::solid::Solid;
@@ -44,6 +45,7 @@ pub(crate) enum Slot {
     Solid(usize),
     Muscle(usize),
     Discrete(usize),
+    Beam(usize),
     PointMass,
 }
 
@@ -53,6 +55,7 @@ pub(crate) struct Elements {
     pub solids: Vec<Solid>,
     pub muscles: Vec<Muscle>,
     pub discretes: Vec<DiscreteElement>,
+    pub beams: Vec<BeamElement>,
     /// `slots[e]`: where model element e is.
     pub slots: Vec<Slot>,
 }
@@ -97,6 +100,18 @@ pub(crate) fn assemble(model: &Model) -> Result<Assembly, SimError> {
             if let PointRef::Body(b, position) = *p {
                 *p = PointRef::Body(b, bodies[b].offset_of_initial(&position));
             }
+        }
+    }
+    // Beam ends likewise; and each body lends its mass to its beams' stable steps.
+    let mut beams_on = vec![0usize; bodies.len()];
+    for beam in &elements.beams {
+        beam.bodies.iter().for_each(|&b| beams_on[b] += 1);
+    }
+    for beam in &mut elements.beams {
+        for k in 0..2 {
+            let b = beam.bodies[k];
+            beam.offsets[k] = bodies[b].offset_of_initial(&beam.offsets[k]);
+            beam.shares[k] = beams_on[b] as f64;
         }
     }
     for l in &model.loads {
@@ -278,6 +293,54 @@ mod tests {
             assert_eq!(path, expected_path);
             assert!(message.contains(expected_message), "{path}: {message}");
         }
+    }
+
+    #[test]
+    fn beam_ends_become_body_offsets_and_bodies_count_their_beams() {
+        // Three bodies on a line (lumps at x = 0, 1, 2), beams 0–1 and 1–2 with ends
+        // at x = 0.25 → 0.75 and 1.25 → 1.75: the offsets are the ends minus the
+        // centres; the middle body carries two beams, the others one.
+        use crate::fe::model::BeamSectionDef;
+        let body = |x: f64| RigidBody {
+            extra_mass: vec![MassLump {
+                mass: 1.0,
+                center: V3::new(x, 0.0, 0.0),
+                inertia: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            }],
+            ..RigidBody::default()
+        };
+        let beam = |bodies: [usize; 2], a: f64| Element::Beam {
+            bodies,
+            ends: [V3::new(a, 0.0, 0.0), V3::new(a + 0.5, 0.0, 0.0)],
+            up: V3::z(),
+            section: BeamSectionDef::Tube {
+                outer_diameter: 0.01,
+                wall: 0.002,
+                young: 1e9,
+                poisson: 0.3,
+            },
+            part: None,
+        };
+        let model = Model {
+            rigid_bodies: vec![body(0.0), body(1.0), body(2.0)],
+            elements: vec![beam([0, 1], 0.25), beam([1, 2], 1.25)],
+            ..Model::default()
+        };
+        let a = assemble(&model).unwrap();
+        assert_eq!(a.elements.slots, [Slot::Beam(0), Slot::Beam(1)]);
+        let (b0, b1) = (&a.elements.beams[0], &a.elements.beams[1]);
+        assert_eq!(
+            b0.offsets,
+            [V3::new(0.25, 0.0, 0.0), V3::new(-0.25, 0.0, 0.0)]
+        );
+        assert_eq!(
+            b1.offsets,
+            [V3::new(0.25, 0.0, 0.0), V3::new(-0.25, 0.0, 0.0)]
+        );
+        assert_eq!((b0.shares, b1.shares), ([1.0, 2.0], [2.0, 1.0]));
+        assert!((b0.beam.length - 0.5).abs() < 1e-15);
+        // Massless: the bodies keep their lumps' mass.
+        assert!(a.bodies.iter().all(|b| b.mass == 1.0));
     }
 
     #[test]

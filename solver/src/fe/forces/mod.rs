@@ -11,9 +11,11 @@
 //! - `solid.rs`: hexahedra (internal, hourglass and bulk-viscosity forces);
 //! - `muscle.rs`: Hill-type muscles along their polyline paths;
 //! - `discrete.rs`: springs and dampers between two nodes;
+//! - `beam.rs`: beams between two rigid bodies (forces and moments on the bodies);
 //! - `joint.rs`: penalty pairs and joint springs/dampers on the bodies;
 //! - `external.rs`: gravity, nodal and body loads.
 
+pub(crate) mod beam;
 pub(crate) mod discrete;
 pub(crate) mod external;
 pub(crate) mod joint;
