@@ -11,13 +11,17 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 use serde_json::json;
 
-use solver::arm::fe_model::{JOINT_RANGE_DEG, JOINT_STIFFNESS, JOINT_STIFFNESS_OUTSIDE};
+use solver::arm::fe_model::{
+    self, FeArm, FeArmOptions, LowerArmModel, JOINT_RANGE_DEG, JOINT_STIFFNESS,
+    JOINT_STIFFNESS_OUTSIDE,
+};
 use solver::arm::{ArmModel, MuscleGroup};
+use solver::fe::Simulation;
 use solver::report;
 use solver::scenario::closed_loop::ELBOW_DAMPER_NMS_PER_RAD;
 use solver::scenario::{
-    self, ClosedLoopOptions, ClosedLoopScenario, ControllerChoice, Gains, Kind, RunOptions,
-    RunResult, ScenarioError,
+    self, ClosedLoopOptions, ClosedLoopScenario, ControllerChoice, Gains, Kind, LowerArm,
+    RunOptions, RunResult, ScenarioError,
 };
 
 /// Extensor co-contraction share of docs/model.md §4.3 (paper_tables.json `controller`).
@@ -45,7 +49,12 @@ struct Cli {
 enum Command {
     /// Print a JSON description of the arm model: muscles at 88°, lower-arm mass and
     /// inertia, the elbow joint, M_f, M_e and the balanced co-contraction.
-    Model,
+    Model {
+        /// The lower arm to describe: `deformable` adds the mesh (`mesh.*`) and gives
+        /// the generated forearm's mass properties as the engine assembles them.
+        #[arg(long, value_enum, default_value_t = LowerArmArg::Rigid)]
+        lower_arm: LowerArmArg,
+    },
     /// Run one simulation of Table 3 (1–27, 29–32) or a closed-loop scenario file into
     /// <out>/sim<id>/: timeseries.csv, summary.json, plot.png. Closed-loop
     /// simulations (26–32) load the controller FMU (--fmu) unless --in-process.
@@ -141,9 +150,10 @@ struct RunArgs {
     /// Closed loop: end time [s] instead of the scenario's duration.
     #[arg(long, value_name = "SECONDS")]
     stop: Option<f64>,
-    /// Closed loop: the lower arm (only `rigid` is implemented yet).
-    #[arg(long, value_enum, default_value_t = LowerArmArg::Rigid)]
-    lower_arm: LowerArmArg,
+    /// The lower arm instead of Table 3's (rigid for 1–25 and 29–32, deformable for
+    /// 26, 27 and 33): one rigid body, or the generated FE forearm.
+    #[arg(long, value_enum)]
+    lower_arm: Option<LowerArmArg>,
     /// Closed loop: linear elbow damping [N m s/rad] instead of the default 2.6
     /// (docs/closed-loop.md §3; 0 = docs/model.md §6's joint without it).
     #[arg(long, value_name = "NMS_PER_RAD")]
@@ -154,6 +164,15 @@ struct RunArgs {
 enum LowerArmArg {
     Rigid,
     Deformable,
+}
+
+impl LowerArmArg {
+    fn table3(self) -> LowerArm {
+        match self {
+            LowerArmArg::Rigid => LowerArm::Rigid,
+            LowerArmArg::Deformable => LowerArm::Deformable,
+        }
+    }
 }
 
 impl RunArgs {
@@ -181,12 +200,6 @@ impl RunArgs {
                 return Err(format!("--elbow-damping {d}: must be >= 0"));
             }
         }
-        if self.lower_arm == LowerArmArg::Deformable {
-            return Err(
-                "--lower-arm deformable: the deformable forearm is not implemented yet; use rigid"
-                    .into(),
-            );
-        }
         let gains = self.gains.as_deref().map(parse_gains).transpose()?;
         Ok(RunOptions {
             dt: self.dt,
@@ -202,7 +215,9 @@ impl RunArgs {
                 stop: self.stop,
                 gains,
                 elbow_damping: self.elbow_damping,
+                lower_arm: self.lower_arm.map(LowerArmArg::table3),
             },
+            lower_arm: self.lower_arm.map(LowerArmArg::table3),
             ..RunOptions::default()
         })
     }
@@ -231,7 +246,7 @@ fn load_arm(path: Option<&Path>) -> Result<ArmModel, String> {
 }
 
 /// `armsim model`: the arm as JSON (SI units, angles in degrees where named).
-fn model_json(arm: &ArmModel) -> serde_json::Value {
+fn model_json(arm: &ArmModel, lower_arm: LowerArmArg) -> Result<serde_json::Value, String> {
     let t0 = arm.theta0();
     let muscles: Vec<_> = arm
         .muscles()
@@ -256,18 +271,25 @@ fn model_json(arm: &ArmModel) -> serde_json::Value {
     // docs/model.md §4 note: the elbow's intrinsic stiffness and damping at 88° with the
     // co-contraction activations, from the muscle law (no joint spring).
     let ss = arm.small_signal(t0, caps.c_f, caps.c_e);
-    json!({
+    let mut lower_arm_json = json!({
+        "body": "rigid (ulna, radius, hand)",
+        "mass_kg": la.mass_kg,
+        "com_distance_from_axis_m": (com - n * n.dot(&com)).norm(),
+        "inertia_about_elbow_axis_kgm2": arm.lower_arm_inertia(false),
+        "hand_mass_kg": la.hand_mass.mass_kg,
+        "mass_with_hand_mass_kg": la.mass_kg + la.hand_mass.mass_kg,
+        "inertia_about_elbow_axis_with_hand_mass_kgm2": arm.lower_arm_inertia(true),
+    });
+    let mut mesh_json = None;
+    if lower_arm == LowerArmArg::Deformable {
+        let (l, m) = deformable_lower_arm_json(arm)?;
+        lower_arm_json = l;
+        mesh_json = Some(m);
+    }
+    let mut v = json!({
         "reference_flexion_deg": t0.to_degrees(),
         "muscles": muscles,
-        "lower_arm": {
-            "body": "rigid (ulna, radius, hand)",
-            "mass_kg": la.mass_kg,
-            "com_distance_from_axis_m": (com - n * n.dot(&com)).norm(),
-            "inertia_about_elbow_axis_kgm2": arm.lower_arm_inertia(false),
-            "hand_mass_kg": la.hand_mass.mass_kg,
-            "mass_with_hand_mass_kg": la.mass_kg + la.hand_mass.mass_kg,
-            "inertia_about_elbow_axis_with_hand_mass_kgm2": arm.lower_arm_inertia(true),
-        },
+        "lower_arm": lower_arm_json,
         "joint": {
             "type": "revolute",
             "axis_point_m": [p.x, p.y, p.z],
@@ -301,7 +323,63 @@ fn model_json(arm: &ArmModel) -> serde_json::Value {
             "in_the_paper": false,
             "used_in": "closed-loop runs with feedback (27, 29-32, scenario files); not in 26",
         },
-    })
+    });
+    if let Some(m) = mesh_json {
+        v["mesh"] = m;
+    }
+    Ok(v)
+}
+
+/// The deformable lower arm's `lower_arm` keys (as the engine assembles the default
+/// mesh, without and with the hand mass) and its `mesh` keys.
+fn deformable_lower_arm_json(
+    arm: &ArmModel,
+) -> Result<(serde_json::Value, serde_json::Value), String> {
+    let built = |hand_mass: bool| -> Result<(FeArm, Simulation), String> {
+        let fe = fe_model::build(
+            arm,
+            &FeArmOptions {
+                hand_mass,
+                lower_arm: LowerArmModel::Deformable(Box::default()),
+                ..FeArmOptions::default()
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        let sim = Simulation::new(&fe.model).map_err(|e| e.to_string())?;
+        Ok((fe, sim))
+    };
+    let (fe, mut sim) = built(false)?;
+    let (fe_hand, sim_hand) = built(true)?;
+    let (c, n) = (fe.axis_point, fe.axis);
+    let without = fe.lower_arm_mass_properties(&sim);
+    let with = fe_hand.lower_arm_mass_properties(&sim_hand);
+    let d = fe.deformable.as_ref().expect("built deformable");
+    let (dt, limiting) = sim.stable_dt().map_err(|e| e.to_string())?;
+    let limiting = limiting.map(str::to_string);
+    let quality = d.mesh.quality();
+    let lower = json!({
+        "body": "deformable (ulna and radius as beams between rigid slices, flesh as hexahedra, rigid hand)",
+        "mass_kg": without.mass,
+        "com_distance_from_axis_m": without.distance_from_axis(&c, &n),
+        "inertia_about_elbow_axis_kgm2": without.about_axis(&c, &n),
+        "hand_mass_kg": with.mass - without.mass,
+        "mass_with_hand_mass_kg": with.mass,
+        "inertia_about_elbow_axis_with_hand_mass_kgm2": with.about_axis(&c, &n),
+    });
+    let mesh = json!({
+        "nodes": d.tissue_nodes.len(),
+        "solid_elements": d.tissue_elements.len(),
+        "other_elements": fe.model.elements.len() - d.tissue_elements.len(),
+        "beam_elements": d.beam_elements.len(),
+        "rigid_slices": d.slice_body.len(),
+        "added_mass_kg": sim.added_mass(),
+        // Selective mass scaling of the slices' rotations, about the elbow axis.
+        "added_rotary_inertia_kgm2": d.slice_body.len() as f64 * d.mesh.slice_added_inertia,
+        "stable_dt_s": dt,
+        "stable_dt_limited_by": limiting,
+        "min_scaled_jacobian": quality.min_scaled_jacobian,
+    });
+    Ok((lower, mesh))
 }
 
 /// Parses `1-25`, `3`, `1,5-13,20` into ids (in order, without repeats).
@@ -640,9 +718,9 @@ fn main() -> ExitCode {
         // Any FMU on its own: no arm needed.
         Command::Simulate(args) => cmd_simulate(args),
         command => load_arm(cli.arm.as_deref()).and_then(|arm| match command {
-            Command::Model => serde_json::to_string_pretty(&model_json(&arm))
-                .map(|s| println!("{s}"))
-                .map_err(|e| e.to_string()),
+            Command::Model { lower_arm } => model_json(&arm, *lower_arm)
+                .and_then(|v| serde_json::to_string_pretty(&v).map_err(|e| e.to_string()))
+                .map(|s| println!("{s}")),
             Command::Run { id, common } => cmd_run(&arm, id, common),
             Command::Bench(args) => cmd_bench(&arm, args),
             Command::Matrix {

@@ -24,12 +24,16 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::data::{Body as ArmBody, MuscleGroup};
+use super::deformable::{
+    fe_parts, generate, DeformableArm, DeformableArmParams, MassProperties, MassSum, Placement,
+};
 use super::model::ArmModel;
 use crate::fe::curve::Curve;
 use crate::fe::model::{
     Control, Element, ForceLaw, Joint, JointSpring, Load, MassLump, Material, Model, Motion, Node,
     RigidBody, ViaPoint,
 };
+use crate::fe::Simulation;
 
 /// Material name of the flexor group in the FE model.
 pub const FLEXOR_MATERIAL: &str = "flexor";
@@ -115,6 +119,19 @@ pub struct FeArmOptions {
     pub elbow_damping: f64,
     /// The volunteer rig of simulations 29–34 (docs/model.md §6), if any.
     pub rig: Option<VolunteerRig>,
+    /// One rigid body, or the generated finite element forearm.
+    pub lower_arm: LowerArmModel,
+}
+
+/// What the lower arm is made of.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub enum LowerArmModel {
+    /// One rigid body with `arm.json`'s mass, centre of mass and inertia.
+    #[default]
+    Rigid,
+    /// Ulna, radius and flesh as a finite element mesh (`arm::deformable`,
+    /// docs/deformable-arm.md) from these generator parameters.
+    Deformable(Box<DeformableArmParams>),
 }
 
 /// docs/model.md §6's volunteer rig: a handle mass joined to the hand by a spring and pushed by
@@ -173,6 +190,7 @@ impl Default for FeArmOptions {
             energy_error_threshold: Control::default().energy_error_threshold,
             elbow_damping: 0.0,
             rig: None,
+            lower_arm: LowerArmModel::Rigid,
         }
     }
 }
@@ -194,6 +212,56 @@ pub struct FeArm {
     pub inertia_about_axis: f64,
     /// Where the volunteer rig is, if it was built.
     pub rig: Option<RigParts>,
+    /// Where the deformable lower arm's parts are, if it is deformable.
+    pub deformable: Option<DeformableLowerArm>,
+}
+
+/// The deformable lower arm in the built model.
+#[derive(Clone, Debug)]
+pub struct DeformableLowerArm {
+    /// The generated geometry (θ0 posture), for outputs and checks.
+    pub mesh: DeformableArm,
+    /// `slice_body[s]`: the model body of slice `s` (slice `proximal_ulna_patch` is
+    /// [`LOWER_ARM_BODY`]).
+    pub slice_body: Vec<usize>,
+    /// Model element indices of the tissue hexahedra and of the bone beams.
+    pub tissue_elements: std::ops::Range<usize>,
+    pub beam_elements: std::ops::Range<usize>,
+    /// Model node indices of the tissue nodes.
+    pub tissue_nodes: std::ops::Range<usize>,
+    /// Mass properties of everything the lower arm's bodies and elements carry, in
+    /// the model's posture (with the hand mass if it was added).
+    pub mass_properties: MassProperties,
+}
+
+impl FeArm {
+    /// The lower arm's mass properties as the engine assembled them (its bodies' mass
+    /// and inertia, built from their nodes and lumps, plus the free nodes' lumped
+    /// masses), in the current state of `sim`: an independent sum of what
+    /// [`DeformableLowerArm::mass_properties`] and `arm.json` predict. The rig's
+    /// handle is not part of the arm.
+    pub fn lower_arm_mass_properties(&self, sim: &Simulation) -> MassProperties {
+        let (c, _) = (self.axis_point, self.axis);
+        let mut sum = MassSum::new(c);
+        let mut slaved = vec![false; sim.model().nodes.len()];
+        for (b, body) in sim.bodies().iter().enumerate() {
+            for &k in &body.nodes {
+                slaved[k] = true;
+            }
+            if b != UPPER_ARM_BODY {
+                sum.add_body(body.mass, &body.center, &body.spatial_inertia());
+            }
+        }
+        let handle = self.rig.as_ref().map(|r| r.handle_node);
+        for (k, is_slaved) in slaved.iter().enumerate() {
+            if !is_slaved && Some(k) != handle {
+                if let (Some(m), Some(x)) = (sim.node_mass(k), sim.node_position(k)) {
+                    sum.add_point(m, &x);
+                }
+            }
+        }
+        sum.finish()
+    }
 }
 
 /// The rig's parts in the built model.
@@ -304,9 +372,43 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         ArmBody::UpperArm => v3(p),
         ArmBody::LowerArm => arm.lower_arm_point(&v3(p), theta_start),
     };
-    let body_index = |body: ArmBody| match body {
+    // The deformable forearm's pieces (tissue nodes first, so node k of the mesh is
+    // model node k; its slices are bodies 1, 2, …, the proximal ulna patch first).
+    let deformable = match &opts.lower_arm {
+        LowerArmModel::Rigid => None,
+        LowerArmModel::Deformable(params) => {
+            let mesh = generate(arm, params).map_err(|e| FeArmError::Option {
+                field: "lower_arm",
+                message: e.to_string(),
+            })?;
+            let point = |p: &Vector3<f64>| arm.lower_arm_point(p, theta_start);
+            let placement = Placement {
+                point: &point,
+                rotation: *r,
+            };
+            let parts = fe_parts(&mesh, &placement, 0, LOWER_ARM_BODY, 0, opts.hand_mass);
+            Some((mesh, parts))
+        }
+    };
+    // A lower-arm point (placed) belongs to the rigid lower arm, or to the bone slice
+    // whose axis is nearest: muscle insertions and via points sit on a slice, a rigid
+    // patch of the bone, never on a single tissue node.
+    let lower_body = |x: &Vector3<f64>| match &deformable {
+        None => LOWER_ARM_BODY,
+        Some((mesh, parts)) => {
+            let back = arm.lower_arm_point(x, 2.0 * arm.theta0() - theta_start);
+            let s = (0..mesh.slices.len())
+                .min_by(|&a, &b| {
+                    let d = |s: usize| mesh.slices[s].distance_to_axis_segment(&back);
+                    d(a).total_cmp(&d(b))
+                })
+                .expect("the mesh has slices");
+            parts.slice_body[s]
+        }
+    };
+    let body_index = |body: ArmBody, x: &Vector3<f64>| match body {
         ArmBody::UpperArm => UPPER_ARM_BODY,
-        ArmBody::LowerArm => LOWER_ARM_BODY,
+        ArmBody::LowerArm => lower_body(x),
     };
 
     let mut materials = std::collections::BTreeMap::new();
@@ -318,9 +420,12 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         materials.insert(material_name(g).to_string(), Material::Muscle(m));
     }
 
-    let mut nodes = Vec::new();
+    let mut nodes = deformable
+        .as_ref()
+        .map_or(Vec::new(), |(_, parts)| parts.nodes.clone());
     let mut upper_nodes = Vec::new();
-    let mut lower_nodes = Vec::new();
+    // (body, node) of every node slaved to a lower-arm body
+    let mut lower_nodes: Vec<(usize, usize)> = Vec::new();
     let mut elements = Vec::new();
     let mut muscle_elements = Vec::new();
     for mu in arm.muscles() {
@@ -328,13 +433,14 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         // fixed to a body (the engine's `{"body", "position"}` via points).
         let mut end_node = |p: &super::data::PathPoint| {
             let k = nodes.len();
+            let x = place(p.body, p.position_m);
             nodes.push(Node {
-                position: place(p.body, p.position_m),
+                position: x,
                 ..Node::default()
             });
             match p.body {
                 ArmBody::UpperArm => upper_nodes.push(k),
-                ArmBody::LowerArm => lower_nodes.push(k),
+                ArmBody::LowerArm => lower_nodes.push((lower_body(&x), k)),
             }
             k
         };
@@ -343,9 +449,12 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         let via = mu
             .via_points
             .iter()
-            .map(|p| ViaPoint::Body {
-                body: body_index(p.body),
-                position: place(p.body, p.position_m),
+            .map(|p| {
+                let position = place(p.body, p.position_m);
+                ViaPoint::Body {
+                    body: body_index(p.body, &position),
+                    position,
+                }
             })
             .collect();
         muscle_elements.push(elements.len());
@@ -375,7 +484,10 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         // Inertia tensors turn with the body: I' = R I Rᵀ.
         inertia: rows(&(r * i_com * r.transpose())),
     }];
-    if opts.hand_mass {
+    if deformable.is_some() {
+        lumps.clear(); // the mesh's bodies carry the forearm and the hand mass
+    }
+    if opts.hand_mass && deformable.is_none() {
         lumps.push(MassLump {
             mass: la.hand_mass.mass_kg,
             center: place(ArmBody::LowerArm, la.hand_mass.position_m),
@@ -393,7 +505,7 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
             position: hand,
             ..Node::default()
         });
-        lower_nodes.push(hand_node);
+        lower_nodes.push((lower_body(&hand), hand_node));
         let handle_node = nodes.len();
         nodes.push(Node {
             position: hand + direction * rig.spring_length,
@@ -427,23 +539,28 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         },
         ElbowDrive::Free { .. } => Motion::Free,
     };
-    let rigid_bodies = vec![
-        RigidBody {
-            name: "upper_arm".into(),
-            nodes: upper_nodes,
-            motion: Motion::Fixed,
-            ..RigidBody::default()
-        },
-        RigidBody {
+    let mut rigid_bodies = vec![RigidBody {
+        name: "upper_arm".into(),
+        nodes: upper_nodes,
+        motion: Motion::Fixed,
+        ..RigidBody::default()
+    }];
+    match &deformable {
+        None => rigid_bodies.push(RigidBody {
             name: "lower_arm".into(),
-            nodes: lower_nodes,
+            nodes: Vec::new(),
             extra_mass: lumps,
-            motion,
             ..RigidBody::default()
-        },
-    ];
+        }),
+        Some((_, parts)) => rigid_bodies.extend(parts.bodies.iter().cloned()),
+    }
+    // The elbow's body is driven or free; the slices beyond it follow the bone.
+    rigid_bodies[LOWER_ARM_BODY].motion = motion;
+    for (body, k) in lower_nodes {
+        rigid_bodies[body].nodes.push(k);
+    }
     let t0 = arm.theta0();
-    let joints = vec![Joint::Revolute {
+    let mut joints = vec![Joint::Revolute {
         name: "elbow".into(),
         body_a: Some(UPPER_ARM_BODY),
         body_b: LOWER_ARM_BODY,
@@ -462,6 +579,23 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         damping: opts.elbow_damping,
         penalty_stiffness: None,
     }];
+    let mut parts = Vec::new();
+    let deformable = deformable.map(|(mesh, p)| {
+        let offset = elements.len();
+        elements.extend(p.elements.iter().cloned());
+        joints.extend(p.joints.iter().cloned());
+        materials.extend(p.materials.iter().cloned());
+        parts.extend(p.parts.iter().cloned());
+        let shift = |r: &std::ops::Range<usize>| r.start + offset..r.end + offset;
+        DeformableLowerArm {
+            tissue_nodes: 0..p.nodes.len(),
+            tissue_elements: shift(&p.tissue_elements),
+            beam_elements: shift(&p.beam_elements),
+            slice_body: p.slice_body,
+            mass_properties: p.mass_properties,
+            mesh,
+        }
+    });
     let mut loads = Vec::new();
     if opts.gravity {
         loads.push(Load::Gravity {
@@ -480,9 +614,14 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
             }),
         });
     }
+    let title = match deformable {
+        None => "armsim right arm: rigid lower arm, revolute elbow, 12 Hill muscles",
+        Some(_) => "armsim right arm: deformable lower arm (bone slices, beams, flesh), revolute elbow, 12 Hill muscles",
+    };
     let model = Model {
-        title: "armsim right arm: rigid lower arm, revolute elbow, 12 Hill muscles".into(),
+        title: title.into(),
         nodes,
+        parts,
         materials,
         elements,
         rigid_bodies,
@@ -501,8 +640,12 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         axis_point,
         axis,
         initial_angle: theta_start,
-        inertia_about_axis: arm.lower_arm_inertia(opts.hand_mass),
+        inertia_about_axis: match &deformable {
+            None => arm.lower_arm_inertia(opts.hand_mass),
+            Some(d) => d.mass_properties.about_axis(&axis_point, &axis),
+        },
         rig: rig.map(|(parts, _)| parts),
+        deformable,
     })
 }
 

@@ -67,7 +67,7 @@ pub struct ClosedLoopScenario {
     /// at 88°.
     #[serde(default = "default_cocontraction")]
     pub extensor_cocontraction: f64,
-    /// Only `rigid` for now (the deformable forearm is not implemented yet).
+    /// `rigid` (one body) or `deformable` (the generated FE forearm; docs/deformable-arm.md).
     #[serde(default = "default_lower_arm")]
     pub lower_arm: LowerArm,
     /// Only `revolute` for now.
@@ -131,19 +131,12 @@ impl ClosedLoopScenario {
                 sim.load_case
             )));
         };
-        // 26 and 27 were deformable in the paper; they run rigid here until the deformable forearm exists. 28
-        // (contact elbow) and 33–34 (deformable, and they differ from 32 by nothing
-        // else) wait for those models.
-        let runnable_rigid = matches!(id, 26 | 27) || paper_lower_arm == LowerArm::Rigid;
-        if paper_elbow != ElbowJoint::Revolute || !runnable_rigid {
+        // 28 and 34 need the contact elbow, which is not implemented yet.
+        if paper_elbow != ElbowJoint::Revolute {
             return Err(ScenarioError::NotImplemented {
                 id,
                 load_case: sim.load_case,
-                what: if paper_elbow == ElbowJoint::Contact {
-                    "the contact elbow"
-                } else {
-                    "the deformable forearm"
-                },
+                what: "the contact elbow",
             });
         }
         Ok(ClosedLoopScenario {
@@ -153,7 +146,14 @@ impl ClosedLoopScenario {
             load,
             gains,
             extensor_cocontraction: EXTENSOR_COCONTRACTION,
-            lower_arm: LowerArm::Rigid,
+            // Table 3's lower arm, except 26 and 27: they stay on the rigid arm by
+            // default while a 2 s run of the deformable one takes minutes (it is
+            // `--lower-arm deformable`); 33 is 32 on the deformable arm, so it has it.
+            lower_arm: if matches!(id, 26 | 27) {
+                LowerArm::Rigid
+            } else {
+                paper_lower_arm
+            },
             elbow_joint: ElbowJoint::Revolute,
             hand_mass: added_mass_kg > 0.0,
             // The damper stabilises the feedback loop; without feedback (26: all
@@ -232,9 +232,6 @@ impl ClosedLoopScenario {
                 return Err(format!("reference_deg: {r} must be in (0, 180)"));
             }
         }
-        if self.lower_arm != LowerArm::Rigid {
-            return Err("lower_arm: only \"rigid\" is implemented (the deformable forearm is not implemented yet)".into());
-        }
         if self.elbow_joint != ElbowJoint::Revolute {
             return Err("elbow_joint: only \"revolute\" is implemented (the contact elbow is not implemented yet)".into());
         }
@@ -265,6 +262,8 @@ pub struct ClosedLoopOptions {
     pub gains: Option<Gains>,
     /// Elbow damping [N m s/rad] instead of the scenario's.
     pub elbow_damping: Option<f64>,
+    /// The lower arm instead of the scenario's.
+    pub lower_arm: Option<LowerArm>,
 }
 
 impl Default for ClosedLoopOptions {
@@ -276,6 +275,7 @@ impl Default for ClosedLoopOptions {
             stop: None,
             gains: None,
             elbow_damping: None,
+            lower_arm: None,
         }
     }
 }
@@ -334,6 +334,7 @@ pub fn run_with(
     let s = &ClosedLoopScenario {
         gains: opts.gains.unwrap_or(s.gains),
         elbow_damping_nms_per_rad: opts.elbow_damping.unwrap_or(s.elbow_damping_nms_per_rad),
+        lower_arm: opts.lower_arm.unwrap_or(s.lower_arm),
         ..s.clone()
     };
     s.validate().map_err(ScenarioError::Options)?;
@@ -370,6 +371,7 @@ pub fn run_with(
             extensor_activation: out0.extensor_activation,
             elbow_damping: s.elbow_damping_nms_per_rad,
             dt_max: opts.fe_dt,
+            lower_arm: s.lower_arm.fe_model(),
             ..FeArmOptions::default()
         },
     )?;

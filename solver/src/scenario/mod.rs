@@ -109,6 +109,9 @@ pub struct RunOptions {
     /// Controller and macro step of the closed-loop simulations (26–32); their FE
     /// step bound is `dt` and their duration is scaled like the others.
     pub closed_loop: ClosedLoopOptions,
+    /// The lower arm instead of Table 3's (None: the table's, rigid for 1–25 and
+    /// 29–32, deformable for 26, 27 and 33).
+    pub lower_arm: Option<LowerArm>,
 }
 
 impl Default for RunOptions {
@@ -118,6 +121,7 @@ impl Default for RunOptions {
             sample_interval: 1e-3,
             duration_scale: 1.0,
             closed_loop: ClosedLoopOptions::default(),
+            lower_arm: None,
         }
     }
 }
@@ -227,6 +231,7 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
                         .stop
                         .unwrap_or(scenario.duration_s * opts.duration_scale),
                 ),
+                lower_arm: opts.lower_arm.or(opts.closed_loop.lower_arm),
                 ..opts.closed_loop.clone()
             };
             return closed_loop::run(arm, &scenario, &cl);

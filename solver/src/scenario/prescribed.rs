@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use super::{Profile, RunOptions, ScenarioError, Schedule, Trace};
+use super::{LowerArm, Profile, RunOptions, ScenarioError, Schedule, Trace};
 use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, ELBOW_JOINT, LOWER_ARM_BODY};
 use crate::arm::ArmModel;
 use crate::fe::curve::{Curve, Extrapolation};
@@ -61,6 +61,7 @@ pub fn run_prescribed(
             extensor_activation: a_e0,
             gravity: false,
             dt_max: opts.dt,
+            lower_arm: opts.lower_arm.unwrap_or(LowerArm::Rigid).fe_model(),
             ..FeArmOptions::default()
         },
     )?;

@@ -77,6 +77,17 @@ pub enum LowerArm {
     Deformable,
 }
 
+impl LowerArm {
+    /// The FE arm's lower arm for this choice (the deformable one with its default
+    /// generator parameters).
+    pub fn fe_model(self) -> crate::arm::fe_model::LowerArmModel {
+        match self {
+            LowerArm::Rigid => crate::arm::fe_model::LowerArmModel::Rigid,
+            LowerArm::Deformable => crate::arm::fe_model::LowerArmModel::Deformable(Box::default()),
+        }
+    }
+}
+
 /// The elbow of Table 3: a revolute hinge or bone contact.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -28,6 +28,7 @@
 
 mod bones;
 mod calibration;
+mod fe_parts;
 mod frame;
 mod hand;
 mod mass;
@@ -39,8 +40,11 @@ use std::fmt;
 
 use nalgebra::Vector3;
 
+use crate::fe::materials::OgdenProny;
+
 pub use bones::{Bone, BoneBeam, BoneSlice, SliceKind};
 pub use calibration::{calibrate_circumferences, CalibrationTargets};
+pub use fe_parts::{fe_parts, FeParts, Placement, TISSUE_MATERIAL};
 pub use frame::ForearmFrame;
 pub use hand::{HandBody, HandMassLump};
 pub use mass::{MassProperties, MassSum};
@@ -81,6 +85,11 @@ pub struct DeformableArm {
     pub hexes: Vec<TissueHex>,
     /// The flesh's density [kg/m³]; an element's is this times its tissue fraction.
     pub tissue_density: f64,
+    /// The flesh's law (its density is `tissue_density`).
+    pub tissue_material: OgdenProny,
+    /// Rotary inertia added to every slice about each axis [kg m²]
+    /// (`DeformableArmParams::slice_added_inertia`).
+    pub slice_added_inertia: f64,
     /// The bone slices: the ulna's proximal to distal, then the radius's.
     pub slices: Vec<BoneSlice>,
     pub beams: Vec<BoneBeam>,
@@ -93,7 +102,8 @@ pub struct DeformableArm {
     pub radius_length: (f64, f64),
     /// How many interior nodes were moved onto a bone's contour to be tied.
     pub moved_nodes: usize,
-    /// The tissue's dilatational wave speed √(K/ρ) [m/s], for the step estimate.
+    /// The tissue's instantaneous dilatational wave speed √((K + 4/3 G_inst)/ρ) [m/s],
+    /// for the step estimate.
     pub wave_speed: f64,
 }
 
@@ -276,6 +286,8 @@ pub fn generate(
         nodes,
         hexes,
         tissue_density: p.tissue_density,
+        tissue_material: p.tissue_material(),
+        slice_added_inertia: p.slice_added_inertia,
         hand: hand::hand_body(&frame, p, distal_radius),
         hand_mass: hand::hand_mass_lump(arm, distal_radius),
         slices,
@@ -283,7 +295,7 @@ pub fn generate(
         ulna_length,
         radius_length,
         moved_nodes,
-        wave_speed: (p.tissue_bulk_modulus / p.tissue_density).sqrt(),
+        wave_speed: p.tissue_material().wave_speed(),
     })
 }
 
@@ -341,10 +353,13 @@ impl DeformableArm {
         sum.finish().mass
     }
 
+    /// The bone slices, with the rotary inertia added to each
+    /// (`slice_added_inertia`): the mass properties the model moves with.
     pub fn bone_mass_properties(&self) -> MassProperties {
         let mut sum = MassSum::new(self.frame.origin);
+        let added = nalgebra::Matrix3::identity() * self.slice_added_inertia;
         for s in &self.slices {
-            sum.add_body(s.mass, &s.centre, &s.inertia_about_centre);
+            sum.add_body(s.mass, &s.centre, &(s.inertia_about_centre + added));
         }
         sum.finish()
     }
@@ -587,6 +602,8 @@ mod tests {
             };
             cylinder(p.cortical_density, core, s, 1.0);
         }
+        // the rotary inertia added to each slice, the same about every axis
+        i += p.slice_added_inertia * lower.slices.len() as f64;
         let (mh, dh, kn) = (
             p.hand_bones_mass,
             p.hand_bones_distance,

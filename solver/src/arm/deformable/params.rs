@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::DeformableArmError;
+use crate::fe::materials::{OgdenProny, OgdenTerm, PronyTerm};
 
 /// Everything the generator needs beyond `arm.json`. SI units. `Default` is the
 /// model of `docs/deformable-arm.md`; the two circumferences are calibrated
@@ -39,23 +40,37 @@ pub struct DeformableArmParams {
     pub cortical_young: f64,
     /// Poisson's ratio of cortical bone: 0.3 (VIVA+).
     pub cortical_poisson: f64,
+    /// Rotary inertia added to every bone slice about each axis [kg m²] (selective
+    /// mass scaling of the slices' rotations, as explicit codes scale the rotary
+    /// inertia of beams): a slice of 25 mm is light in rotation (about 1e-6 kg m²),
+    /// so the beams' bending and the muscles pulling off its axis would set a step of
+    /// about 1.5 µs. 1e-5 kg m² per slice (20 slices: 0.6 % of the lower arm's 0.0324
+    /// kg m² about the elbow) lets the step grow to about 9 µs, where the beams' axial
+    /// stiffness sets it. Counted in the lower arm's inertia and reported (`armsim
+    /// model`: `mesh.added_rotary_inertia_kgm2`).
+    pub slice_added_inertia: f64,
     // ------------------------------------------------------------------ soft tissue
     /// Soft-tissue density [kg/m³]: 1100 (VIVA+'s flesh, after Naseri et al. 2018;
     /// `fe::materials::ogden_prony`). Calibration may move it within 1050–1100.
     pub tissue_density: f64,
-    /// Bulk modulus of the flesh, only for the stable time step estimate [Pa]:
-    /// 8.75 MPa (VIVA+'s flesh: 2G₀(1 + ν)/(3(1 − 2ν)) with G₀ = 350 Pa, ν = 0.49998).
-    pub tissue_bulk_modulus: f64,
+    /// The flesh's hyper-viscoelastic law (`fe::materials::ogden_prony`), VIVA+'s
+    /// flesh after Naseri et al. (2018): one Ogden term μ₁ = 35 Pa, α₁ = 20 (long-term
+    /// shear modulus G₀ = μ₁α₁/2 = 350 Pa) ...
+    pub tissue_ogden: Vec<OgdenTerm>,
+    /// ... Poisson's ratio 0.49998 (nearly incompressible: K = 8.75 MPa) ...
+    pub tissue_poisson: f64,
+    /// ... and the Prony shear terms 0.8 / 1.8 / 2.2 kPa decaying at 6 / 50 / 600 s⁻¹.
+    pub tissue_prony: Vec<PronyTerm>,
     /// Circumference of the forearm at the elbow axis and proximal of it [m].
     /// CALIBRATED with the wrist circumference to the rigid lower arm's mass and
-    /// inertia about the elbow axis (`calibration.rs`): 0.2636 m. Literature: ANSUR II
+    /// inertia about the elbow axis (`calibration.rs`): 0.2651 m. Literature: ANSUR II
     /// (Gordon et al. 2014), men, forearm circumference (flexed) mean ≈ 0.300 m,
     /// SD ≈ 0.016 m (approximate), taken at the forearm's largest girth with the fist
     /// clenched, so an upper value for a relaxed forearm at the elbow; the calibrated
     /// value is about 2 SD below it.
     pub elbow_circumference: f64,
     /// Circumference at the wrist [m], reached linearly from the elbow at the wrist
-    /// plane. CALIBRATED: 0.1847 m. ANSUR II (Gordon et al. 2014), men, wrist
+    /// plane. CALIBRATED: 0.1828 m. ANSUR II (Gordon et al. 2014), men, wrist
     /// circumference mean ≈ 0.175 m, SD ≈ 0.009 m (approximate): about 1 SD above.
     pub wrist_circumference: f64,
     /// Antero-posterior depth over medio-lateral width of the cross-section at the
@@ -100,10 +115,21 @@ impl Default for DeformableArmParams {
             marrow_density: 1000.0,
             cortical_young: 12.5e9,
             cortical_poisson: 0.3,
+            slice_added_inertia: 1e-5,
             tissue_density: 1100.0,
-            tissue_bulk_modulus: 8.75e6,
-            elbow_circumference: 0.26362,
-            wrist_circumference: 0.18474,
+            tissue_ogden: vec![OgdenTerm {
+                mu: 35.0,
+                alpha: 20.0,
+            }],
+            tissue_poisson: 0.49998,
+            tissue_prony: [(800.0, 6.0), (1800.0, 50.0), (2200.0, 600.0)]
+                .map(|(shear_modulus, decay)| PronyTerm {
+                    shear_modulus,
+                    decay,
+                })
+                .to_vec(),
+            elbow_circumference: 0.265121,
+            wrist_circumference: 0.182766,
             elbow_aspect_ratio: 0.8,
             wrist_aspect_ratio: 0.7,
             olecranon_cover: 0.005,
@@ -138,6 +164,16 @@ fn above_zero(parameter: &str, v: f64, zero_allowed: bool) -> Result<(), Deforma
 }
 
 impl DeformableArmParams {
+    /// The flesh as the engine's material: `tissue_density` and the `tissue_*` law.
+    pub fn tissue_material(&self) -> OgdenProny {
+        OgdenProny {
+            density: self.tissue_density,
+            ogden: self.tissue_ogden.clone(),
+            poisson: self.tissue_poisson,
+            prony: self.tissue_prony.clone(),
+        }
+    }
+
     /// The checks that need no geometry: sizes, densities, moduli and counts. The
     /// checks against the bones (a cortex thicker than a bone's radius, an envelope
     /// inside a bone, a layer spacing that leaves a slice without a layer, a patch
@@ -163,7 +199,6 @@ impl DeformableArmParams {
             ("marrow_density", self.marrow_density),
             ("cortical_young", self.cortical_young),
             ("tissue_density", self.tissue_density),
-            ("tissue_bulk_modulus", self.tissue_bulk_modulus),
             ("elbow_circumference", self.elbow_circumference),
             ("wrist_circumference", self.wrist_circumference),
             ("elbow_aspect_ratio", self.elbow_aspect_ratio),
@@ -174,10 +209,20 @@ impl DeformableArmParams {
             above_zero(name, v, false)?;
         }
         above_zero("olecranon_cover", self.olecranon_cover, true)?;
+        above_zero("slice_added_inertia", self.slice_added_inertia, true)?;
         above_zero("hand_bones_mass", self.hand_bones_mass, true)?;
         for r in self.hand_radii_of_gyration {
             above_zero("hand_radii_of_gyration", r, true)?;
         }
+        // The material's own checks name its fields (`poisson: …`, `prony[1].decay: …`):
+        // here they are the parameters `tissue_poisson`, `tissue_prony[1].decay`, …
+        self.tissue_material().validate().map_err(|e| {
+            let message = e.to_string();
+            match message.split_once(": ") {
+                Some((field, rest)) => invalid(&format!("tissue_{field}"), rest),
+                None => invalid("tissue_material", message.clone()),
+            }
+        })?;
         let nu = self.cortical_poisson;
         if !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
             return Err(invalid(
