@@ -17,10 +17,11 @@ pub mod rigid;
 mod simulation;
 mod step;
 #[cfg(test)]
-mod test_models;
+pub(crate) mod test_models;
 
 pub use error::{DeckError, SimError};
 pub use forces::muscle::Muscle;
+pub use forces::solid::SolidState;
 pub use forces::PointRef;
 pub use model::Model;
 pub use simulation::Simulation;

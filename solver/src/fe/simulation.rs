@@ -29,7 +29,7 @@ use crate::fe::forces::discrete::add_discrete_forces;
 use crate::fe::forces::external::add_external_forces;
 use crate::fe::forces::joint::add_joint_forces;
 use crate::fe::forces::muscle::{add_muscle_forces, Muscle};
-use crate::fe::forces::solid::{add_solid_forces, commit_viscous_states};
+use crate::fe::forces::solid::{add_solid_forces, commit_viscous_states, SolidState};
 use crate::fe::forces::{Forces, State};
 use crate::fe::joints::{JointForce, JointReport, JointState};
 use crate::fe::model::{Material, Model};
@@ -206,6 +206,20 @@ impl Simulation {
             Some(Slot::Discrete(d)) => Ok(self.elements.discretes[*d].force),
             _ => Err(SimError::NoSuch {
                 what: "muscle or discrete element",
+                index: element,
+            }),
+        }
+    }
+    /// The state of hex8 model element `element` at the current state (the forces
+    /// are evaluated first if a step or an activation invalidated them, as every
+    /// step would anyway, so asking changes no result): Cauchy and von Mises
+    /// stress, strain energy density, volume ratio.
+    pub fn solid_state(&mut self, element: usize) -> Result<SolidState, SimError> {
+        self.ensure_forces()?;
+        match self.elements.slots.get(element) {
+            Some(Slot::Solid(s)) => Ok(self.elements.solids[*s].state()),
+            _ => Err(SimError::NoSuch {
+                what: "hex8 element",
                 index: element,
             }),
         }
@@ -420,7 +434,7 @@ impl Simulation {
 mod tests {
     use super::*;
     use crate::fe::error::DeckError;
-    use crate::fe::test_models::mass_on_spring;
+    use crate::fe::test_models::{mass_on_spring, stretching_block};
 
     #[test]
     fn activations_outside_the_unit_interval_or_on_no_muscle_are_refused() {
@@ -461,6 +475,36 @@ mod tests {
         assert!(matches!(
             sim.element_force(1),
             Err(SimError::NoSuch { index: 1, .. })
+        ));
+    }
+
+    #[test]
+    fn the_solid_state_is_read_at_the_current_positions() {
+        // A free cube stretching along x at 10/s: after one step its nodes are at
+        // x(1 + 10Δt) (no force at rest, so the first step keeps the stretch
+        // uniform), and the state asked for after the step is that of the new
+        // positions (the forces are evaluated for it): J = s and the uniaxial-stretch
+        // von Mises stress μ(s² − 1)/s of the neo-Hookean law.
+        let mut sim = Simulation::new(&stretching_block([1, 1, 1], 10.0)).unwrap();
+        assert_eq!(sim.solid_state(0).unwrap().volume_ratio, 1.0);
+        sim.step().unwrap();
+        let s = sim.node_position(1).unwrap().x / 0.01;
+        assert!(s > 1.0);
+        let state = sim.solid_state(0).unwrap();
+        assert!((state.volume_ratio - s).abs() < 1e-12);
+        let mu = 1e6 / (2.0 * 1.3);
+        let vm = mu * (s * s - 1.0) / s;
+        assert!(
+            (state.von_mises - vm).abs() < 1e-6 * vm,
+            "{} vs {vm}",
+            state.von_mises
+        );
+        assert!(matches!(
+            sim.solid_state(1),
+            Err(SimError::NoSuch {
+                what: "hex8 element",
+                index: 1
+            })
         ));
     }
 

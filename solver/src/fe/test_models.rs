@@ -48,6 +48,47 @@ pub(crate) fn unit_cube() -> (Vec<V3>, [usize; 8]) {
     (nodes, elements[0])
 }
 
+/// A free block of `divisions` neo-Hookean hex8 elements (E = 1 MPa, ν = 0.3,
+/// ρ = 1000 kg/m³, part "tissue") filling [0, 0.01·divisions] m, no loads, whose
+/// nodes start with the velocity (`rate`·x, 0, 0): a uniform stretch along x at the
+/// rate `rate` [1/s]. Its first step keeps the stretch uniform (the forces at rest
+/// are zero), so the element state after it has a closed form.
+pub(crate) fn stretching_block(divisions: [usize; 3], rate: f64) -> Model {
+    let size = V3::new(
+        divisions[0] as f64,
+        divisions[1] as f64,
+        divisions[2] as f64,
+    ) * 0.01;
+    let (nodes, hexes) = mesh::block(V3::zeros(), size, divisions);
+    let material = Material::NeoHookean {
+        density: 1000.0,
+        young: 1e6,
+        poisson: 0.3,
+        hourglass: None,
+    };
+    Model {
+        nodes: nodes
+            .iter()
+            .map(|p| Node {
+                position: *p,
+                velocity: V3::new(rate * p.x, 0.0, 0.0),
+                mass: 0.0,
+            })
+            .collect(),
+        parts: vec!["bone".into(), "tissue".into()],
+        materials: [("flesh".to_string(), material)].into(),
+        elements: hexes
+            .into_iter()
+            .map(|nodes| Element::Hex8 {
+                nodes,
+                material: "flesh".into(),
+                part: Some("tissue".into()),
+            })
+            .collect(),
+        ..Model::default()
+    }
+}
+
 /// Mass `m` [kg] on a linear spring `k` [N/m] of rest length 1 m along x whose
 /// other end (node 0) is fixed: element 0 is the spring, node 1 the mass.
 pub(crate) fn mass_on_spring(k: f64, m: f64) -> Model {

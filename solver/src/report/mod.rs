@@ -7,6 +7,7 @@
 //! `fe::output` is the engine's history recorder.)
 
 pub mod markdown;
+pub mod mesh;
 pub mod plot;
 
 use std::fs;

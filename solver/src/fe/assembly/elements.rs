@@ -195,15 +195,7 @@ fn solid(
     let hex = Hex8::new(&reference)
         .map_err(|e| SimError::invalid(format!("elements[{i}]"), e.to_string()))?;
     let lumped = hex.lumped_masses(density);
-    let mut solid = Solid {
-        element: i,
-        nodes: *nodes,
-        hex,
-        material,
-        hourglass,
-        mass_factor: 1.0,
-        volume_ratio: 1.0,
-    };
+    let mut solid = Solid::new(i, *nodes, hex, material, hourglass);
     if let Some(target) = model.control.mass_scaling_dt {
         // Scaled once, from the element's stable step in the reference configuration
         // (an evaluation with Δt = 0 leaves a viscous state unchanged).

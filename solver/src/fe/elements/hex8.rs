@@ -204,6 +204,30 @@ pub struct Hex8Response {
     pub strain_energy: f64,
     /// The hourglass part of `strain_energy` (J).
     pub hourglass_energy: f64,
+    /// The material's first Piola–Kirchhoff stress P(F) at the centre [Pa]: the
+    /// law's stress, without the bulk viscosity's pressure ([`cauchy_stress`]
+    /// turns it into σ).
+    pub stress: Matrix3<f64>,
+    /// The deformation gradient F at the centre.
+    pub deformation_gradient: Matrix3<f64>,
+    /// The material's stored energy per unit reference volume W(F) [J/m³]
+    /// (without the hourglass energy; a viscous law's includes its Maxwell springs).
+    pub energy_density: f64,
+}
+
+/// Cauchy (true) stress σ = P Fᵀ / J of the first Piola–Kirchhoff stress `p` at
+/// the deformation gradient `f` (J = det F > 0) [Pa].
+pub fn cauchy_stress(p: &Matrix3<f64>, f: &Matrix3<f64>) -> Matrix3<f64> {
+    p * f.transpose() / f.determinant()
+}
+
+/// Von Mises equivalent stress √(3/2 s:s) of a stress `sigma` [Pa], s = σ − (tr σ/3) I
+/// its deviator: |σ₁₁| in uniaxial stress, √3 τ in pure shear. The symmetric part
+/// is used (σ is symmetric up to round-off).
+pub fn von_mises(sigma: &Matrix3<f64>) -> f64 {
+    let sym = (sigma + sigma.transpose()) * 0.5;
+    let dev = sym - Matrix3::identity() * (sym.trace() / 3.0);
+    (1.5 * dev.norm_squared()).sqrt()
 }
 
 /// One 8-node hexahedron: reference data precomputed once.
@@ -538,6 +562,9 @@ impl Hex8 {
             volume_ratio: j,
             strain_energy: energy_density * self.volume + hourglass_energy,
             hourglass_energy,
+            stress: p,
+            deformation_gradient: f,
+            energy_density,
         })
     }
 }
@@ -658,6 +685,30 @@ mod tests {
             young: 2.0e5,
             poisson: 0.3,
         }
+    }
+
+    #[test]
+    fn von_mises_of_uniaxial_pure_shear_and_hydrostatic_states() {
+        // Uniaxial σ₁₁ with equal lateral stresses: |σ₁₁ − σ₂₂|; pure shear τ: √3 τ;
+        // a hydrostatic stress has no deviator.
+        let uniaxial = Matrix3::from_diagonal(&Vector3::new(7.0, 2.0, 2.0));
+        assert!((von_mises(&uniaxial) - 5.0).abs() < 1e-12);
+        let mut shear = Matrix3::zeros();
+        shear[(0, 1)] = 3.0;
+        shear[(1, 0)] = 3.0;
+        assert!((von_mises(&shear) - 3.0 * 3f64.sqrt()).abs() < 1e-12);
+        assert!(von_mises(&(Matrix3::identity() * -4.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cauchy_stress_is_the_force_per_current_area() {
+        // F = diag(2, 1, 1): a nominal (Piola) P₁₁ = 10 on the reference area is
+        // σ₁₁ = P₁₁ F₁₁ / J = 10 on the current area (the area across x is unchanged
+        // while J = 2); P₂₂ = 4 on a face twice as large now: σ₂₂ = 4 · 1/2 = 2.
+        let f = Matrix3::from_diagonal(&Vector3::new(2.0, 1.0, 1.0));
+        let p = Matrix3::from_diagonal(&Vector3::new(10.0, 4.0, 0.0));
+        let sigma = cauchy_stress(&p, &f);
+        assert_eq!(sigma, Matrix3::from_diagonal(&Vector3::new(10.0, 2.0, 0.0)));
     }
 
     fn unit_cube() -> [Vector3<f64>; 8] {

@@ -15,7 +15,11 @@
 //! the trial ([`commit_viscous_states`]). An explicit commit rather than a
 //! time-keyed rule keeps "once per step" visible in `Simulation::step_within`.
 
-use crate::fe::elements::hex8::{Hex8, Hex8Error, Hex8Response, HourglassControl};
+use nalgebra::Matrix3;
+
+use crate::fe::elements::hex8::{
+    cauchy_stress, von_mises, Hex8, Hex8Error, Hex8Response, HourglassControl,
+};
 use crate::fe::energy::Category;
 use crate::fe::error::SimError;
 use crate::fe::forces::{Forces, State};
@@ -71,9 +75,77 @@ pub(crate) struct Solid {
     pub mass_factor: f64,
     /// Current volume / reference volume, at the last force evaluation.
     pub volume_ratio: f64,
+    /// The material's first Piola stress P [Pa] at the last force evaluation.
+    pub stress: Matrix3<f64>,
+    /// The deformation gradient F at the last force evaluation.
+    pub deformation_gradient: Matrix3<f64>,
+    /// The stored energy per unit reference volume W(F) [J/m³] at the last
+    /// force evaluation.
+    pub energy_density: f64,
+}
+
+/// What a viewer shows of a hex8 element: its state at the centre at the last
+/// force evaluation ([`crate::fe::Simulation::solid_state`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolidState {
+    /// Cauchy (true) stress σ = P Fᵀ / J of the material [Pa] (the bulk
+    /// viscosity's pressure and the hourglass forces are not part of it).
+    pub cauchy: Matrix3<f64>,
+    /// Von Mises equivalent stress of `cauchy` [Pa].
+    pub von_mises: f64,
+    /// Stored energy per unit reference volume W(F) [J/m³] (without the hourglass
+    /// energy; for a viscous material it includes its Maxwell springs' energy).
+    pub strain_energy_density: f64,
+    /// J = det F: current / reference volume.
+    pub volume_ratio: f64,
+}
+
+impl SolidState {
+    /// The state of first Piola stress `p` at `f` with energy density `energy_density`.
+    pub fn new(p: &Matrix3<f64>, f: &Matrix3<f64>, energy_density: f64) -> SolidState {
+        let cauchy = cauchy_stress(p, f);
+        SolidState {
+            cauchy,
+            von_mises: von_mises(&cauchy),
+            strain_energy_density: energy_density,
+            volume_ratio: f.determinant(),
+        }
+    }
 }
 
 impl Solid {
+    /// A solid at rest in its reference configuration (F = I, no stress).
+    pub(crate) fn new(
+        element: usize,
+        nodes: [usize; 8],
+        hex: Hex8,
+        material: SolidMaterial,
+        hourglass: HourglassControl,
+    ) -> Solid {
+        Solid {
+            element,
+            nodes,
+            hex,
+            material,
+            hourglass,
+            mass_factor: 1.0,
+            volume_ratio: 1.0,
+            stress: Matrix3::zeros(),
+            deformation_gradient: Matrix3::identity(),
+            energy_density: 0.0,
+        }
+    }
+
+    /// The element's state at the last force evaluation. σ is computed here, not
+    /// per evaluation: the step only keeps P and F.
+    pub(crate) fn state(&self) -> SolidState {
+        SolidState::new(
+            &self.stress,
+            &self.deformation_gradient,
+            self.energy_density,
+        )
+    }
+
     /// Evaluates the element at nodal positions `x` and velocities `v`, `dt` after
     /// the committed viscous state (ignored by an elastic material); returns the
     /// response and the energy the material dissipated over `dt` [J].
@@ -148,6 +220,9 @@ pub(crate) fn add_solid_forces(
         // A mass-scaled element's step grows with the square root of its mass.
         let dt = r.critical_dt_bound * solid.mass_factor.sqrt();
         solid.volume_ratio = r.volume_ratio;
+        solid.stress = r.stress;
+        solid.deformation_gradient = r.deformation_gradient;
+        solid.energy_density = r.energy_density;
         stable.limit(dt, || format!("elements[{element}] (hex8)"));
     }
     Ok(())
@@ -180,19 +255,18 @@ mod tests {
     fn cube_solid(element: usize, mass_factor: f64) -> (Solid, Vec<V3>) {
         let (positions, connectivity) = unit_cube();
         let reference: [V3; 8] = connectivity.map(|k| positions[k]);
-        let solid = Solid {
+        let mut solid = Solid::new(
             element,
-            nodes: connectivity,
-            hex: Hex8::new(&reference).unwrap(),
-            material: SolidMaterial::NeoHookean(NeoHookeanLaw::from(&NeoHookean {
+            connectivity,
+            Hex8::new(&reference).unwrap(),
+            SolidMaterial::NeoHookean(NeoHookeanLaw::from(&NeoHookean {
                 density: 1000.0,
                 young: 1e6,
                 poisson: 0.3,
             })),
-            hourglass: HourglassControl::default(),
-            mass_factor,
-            volume_ratio: 1.0,
-        };
+            HourglassControl::default(),
+        );
+        solid.mass_factor = mass_factor;
         (solid, positions)
     }
 
@@ -231,6 +305,76 @@ mod tests {
         let sum: V3 = internal.iter().sum();
         assert!(sum.norm() < 1e-9 * internal[0].norm(), "{sum}");
         assert!((solid.volume_ratio - 1.1).abs() < 1e-12);
+    }
+
+    /// The cube's Lamé constants: E = 1e6 Pa, ν = 0.3.
+    fn lame() -> (f64, f64) {
+        let (e, nu) = (1e6, 0.3);
+        (
+            e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+            e / (2.0 * (1.0 + nu)),
+        )
+    }
+
+    /// The unit cube evaluated with its nodes at F·X (a homogeneous deformation).
+    fn deformed_state(f: Matrix3<f64>) -> SolidState {
+        let (solid, x) = cube_solid(0, 1.0);
+        let x: Vec<V3> = x.iter().map(|p| f * p).collect();
+        let (solid, _, _) = evaluate(solid, &x, 0.0).unwrap();
+        solid.state()
+    }
+
+    #[test]
+    fn a_cube_in_uniaxial_stretch_reports_the_neo_hookean_cauchy_stress() {
+        // F = diag(s, 1, 1), J = s. By hand from P = μ(F − F⁻ᵀ) + λ ln J F⁻ᵀ:
+        // σ = P Fᵀ/J = [μ(FFᵀ − I) + λ ln J I]/J, so
+        // σ₁₁ = (μ(s² − 1) + λ ln s)/s, σ₂₂ = σ₃₃ = λ ln s / s, no shear; von Mises
+        // |σ₁₁ − σ₂₂| = μ(s² − 1)/s; W = μ/2 (s² − 1) − μ ln s + λ/2 ln² s.
+        let s = 1.1_f64;
+        let (lambda, mu) = lame();
+        let state = deformed_state(Matrix3::from_diagonal(&V3::new(s, 1.0, 1.0)));
+        let s11 = (mu * (s * s - 1.0) + lambda * s.ln()) / s;
+        let s22 = lambda * s.ln() / s;
+        let expected = Matrix3::from_diagonal(&V3::new(s11, s22, s22));
+        assert!(
+            (state.cauchy - expected).norm() < 1e-9 * s11,
+            "{} vs {expected}",
+            state.cauchy
+        );
+        let vm = mu * (s * s - 1.0) / s;
+        assert!((state.von_mises - vm).abs() < 1e-9 * vm);
+        assert!(
+            (state.von_mises - (state.cauchy[(0, 0)] - state.cauchy[(1, 1)]).abs()).abs() < 1e-6
+        );
+        let w = 0.5 * mu * (s * s - 1.0) - mu * s.ln() + 0.5 * lambda * s.ln().powi(2);
+        assert!((state.strain_energy_density - w).abs() < 1e-9 * w);
+        assert!((state.volume_ratio - s).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_cube_in_simple_shear_reports_its_shear_stress_and_von_mises() {
+        // F = I + γ e₁⊗e₂, J = 1: σ = μ(B − I), B = FFᵀ, so σ₁₂ = μγ, σ₁₁ = μγ²,
+        // the rest 0; von Mises √(σ₁₁² + 3σ₁₂²) (√3 τ in the small-strain limit);
+        // W = μγ²/2.
+        let gamma = 0.2;
+        let (_, mu) = lame();
+        let mut f = Matrix3::identity();
+        f[(0, 1)] = gamma;
+        let state = deformed_state(f);
+        let (t, a) = (mu * gamma, mu * gamma * gamma);
+        let mut expected = Matrix3::zeros();
+        expected[(0, 1)] = t;
+        expected[(1, 0)] = t;
+        expected[(0, 0)] = a;
+        assert!(
+            (state.cauchy - expected).norm() < 1e-9 * t,
+            "{} vs {expected}",
+            state.cauchy
+        );
+        let vm = (a * a + 3.0 * t * t).sqrt();
+        assert!((state.von_mises - vm).abs() < 1e-9 * vm);
+        assert!((state.strain_energy_density - 0.5 * mu * gamma * gamma).abs() < 1e-9 * mu);
+        assert!((state.volume_ratio - 1.0).abs() < 1e-12);
     }
 
     #[test]

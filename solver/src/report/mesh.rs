@@ -1,0 +1,682 @@
+//! Mesh files ParaView opens: one VTU snapshot of the deformed mesh per call
+//! (`<prefix>_<nnnnn>.vtu`, VTK XML unstructured grid, binary inline, written with
+//! `vtkio`) and the series `<prefix>.pvd` that lists them with their times.
+//!
+//! Every file is written atomically (`crate::io::atomic`), and the `.pvd` is
+//! rewritten after each snapshot, so a run stopped at any point leaves a series
+//! that opens, listing every snapshot completed so far.
+//!
+//! What a snapshot holds ([`MeshSnapshot`]): the current positions [m], point
+//! arrays `displacement` [m] (from the model's initial positions) and `velocity`
+//! [m/s]; hexahedra (VTK_HEXAHEDRON, 12) and optional two-node lines (VTK_LINE, 3:
+//! the bones' beams, for instance); cell arrays `part` (the index in
+//! `Model::parts`, −1 for none), `von_mises` [Pa], `strain_energy_density` [J/m³
+//! of reference volume] and `volume_ratio` (J) — the three NaN on lines.
+
+use std::io;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
+use vtkio::model::{
+    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece, Version,
+    VertexNumbers, Vtk,
+};
+
+use crate::fe::model::Element;
+use crate::fe::{SimError, Simulation};
+use crate::io::{write_atomic, WriteError};
+
+/// A mesh file could not be made or written.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    /// Creating the folder or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: io::Error,
+    },
+    /// vtkio could not encode the snapshot.
+    #[error("{}: {message}", path.display())]
+    Vtk { path: PathBuf, message: String },
+    /// The snapshot is inconsistent (array lengths, indices, times).
+    #[error("mesh snapshot: {0}")]
+    Invalid(String),
+    /// Reading the state from the simulation failed.
+    #[error(transparent)]
+    Simulation(#[from] SimError),
+}
+
+impl From<WriteError> for MeshError {
+    fn from(e: WriteError) -> MeshError {
+        MeshError::Io {
+            path: e.path,
+            source: e.source,
+        }
+    }
+}
+
+/// The deformed mesh at one time. Points are numbered 0..n; the per-point arrays
+/// have one entry per point, the per-hexahedron arrays one per entry of `hexes`,
+/// and `cell_part` one per cell: the hexahedra first, then the lines.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshSnapshot {
+    /// Simulation time [s].
+    pub time: f64,
+    /// Current positions [m].
+    pub points: Vec<[f64; 3]>,
+    /// Current − initial position [m].
+    pub displacement: Vec<[f64; 3]>,
+    /// Velocity [m/s].
+    pub velocity: Vec<[f64; 3]>,
+    /// Hexahedra, eight point indices each in the engine's node order (which is
+    /// VTK's hexahedron order).
+    pub hexes: Vec<[usize; 8]>,
+    /// Two-node line cells (beams), point indices.
+    pub lines: Vec<[usize; 2]>,
+    /// The cell's part: its index in `Model::parts`, −1 for none. Hexahedra, then lines.
+    pub cell_part: Vec<i32>,
+    /// Von Mises stress of each hexahedron's Cauchy stress [Pa].
+    pub von_mises: Vec<f64>,
+    /// Strain energy per unit reference volume of each hexahedron [J/m³].
+    pub strain_energy_density: Vec<f64>,
+    /// Current / reference volume of each hexahedron.
+    pub volume_ratio: Vec<f64>,
+}
+
+impl MeshSnapshot {
+    /// Gathers a snapshot from the simulation at its current time: the model nodes
+    /// `nodes` become points 0..n in that order (positions, displacements from
+    /// the model's initial positions, velocities), the hex8 model elements
+    /// `hex_elements` the hexahedra (with their state from
+    /// [`Simulation::solid_state`], which evaluates the forces if a step
+    /// invalidated them), and `lines` (pairs of model nodes) the line cells, of no
+    /// part. Every node a cell uses must be in `nodes`.
+    pub fn from_simulation(
+        sim: &mut Simulation,
+        nodes: &[usize],
+        hex_elements: Range<usize>,
+        lines: &[[usize; 2]],
+    ) -> Result<MeshSnapshot, MeshError> {
+        let node_count = sim.model().nodes.len();
+        // Model node → point index.
+        let mut point_of = vec![usize::MAX; node_count];
+        let mut snapshot = MeshSnapshot {
+            time: sim.time(),
+            ..MeshSnapshot::default()
+        };
+        for (i, &k) in nodes.iter().enumerate() {
+            let (Some(x), Some(v)) = (sim.node_position(k), sim.node_velocity(k)) else {
+                return Err(MeshError::Invalid(format!(
+                    "node {k} does not exist (the model has {node_count} nodes)"
+                )));
+            };
+            if point_of[k] != usize::MAX {
+                return Err(MeshError::Invalid(format!("node {k} is listed twice")));
+            }
+            point_of[k] = i;
+            let x0 = sim.model().nodes[k].position;
+            snapshot.points.push(x.into());
+            snapshot.displacement.push((x - x0).into());
+            snapshot.velocity.push(v.into());
+        }
+        let point = |k: usize, cell: &str| -> Result<usize, MeshError> {
+            match point_of.get(k) {
+                Some(&i) if i != usize::MAX => Ok(i),
+                _ => Err(MeshError::Invalid(format!(
+                    "{cell} uses node {k}, which is not among the snapshot's nodes"
+                ))),
+            }
+        };
+        for e in hex_elements {
+            let part = match sim.model().elements.get(e) {
+                Some(Element::Hex8 { nodes, part, .. }) => {
+                    let cell = format!("elements[{e}]");
+                    let mut hex = [0; 8];
+                    for (h, &k) in hex.iter_mut().zip(nodes.iter()) {
+                        *h = point(k, &cell)?;
+                    }
+                    snapshot.hexes.push(hex);
+                    part_index(sim, part.as_deref())
+                }
+                _ => {
+                    return Err(MeshError::Invalid(format!(
+                        "elements[{e}] is not a hex8 element"
+                    )))
+                }
+            };
+            snapshot.cell_part.push(part);
+            let state = sim.solid_state(e)?;
+            snapshot.von_mises.push(state.von_mises);
+            snapshot
+                .strain_energy_density
+                .push(state.strain_energy_density);
+            snapshot.volume_ratio.push(state.volume_ratio);
+        }
+        for (l, &[a, b]) in lines.iter().enumerate() {
+            let cell = format!("line {l}");
+            snapshot.lines.push([point(a, &cell)?, point(b, &cell)?]);
+            snapshot.cell_part.push(-1);
+        }
+        Ok(snapshot)
+    }
+
+    /// Checks that the arrays have matching lengths, the cells name existing
+    /// points and the time is finite.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        let n = self.points.len();
+        let h = self.hexes.len();
+        let lengths = [
+            ("displacement", self.displacement.len(), n),
+            ("velocity", self.velocity.len(), n),
+            ("cell_part", self.cell_part.len(), h + self.lines.len()),
+            ("von_mises", self.von_mises.len(), h),
+            ("strain_energy_density", self.strain_energy_density.len(), h),
+            ("volume_ratio", self.volume_ratio.len(), h),
+        ];
+        for (name, len, expected) in lengths {
+            if len != expected {
+                return Err(MeshError::Invalid(format!(
+                    "{name} has {len} entries, expected {expected}"
+                )));
+            }
+        }
+        let cells = self
+            .hexes
+            .iter()
+            .map(|c| &c[..])
+            .chain(self.lines.iter().map(|c| &c[..]));
+        for (c, cell) in cells.enumerate() {
+            if let Some(&k) = cell.iter().find(|&&k| k >= n) {
+                return Err(MeshError::Invalid(format!(
+                    "cell {c} uses point {k}, but there are {n} points"
+                )));
+            }
+        }
+        if !self.time.is_finite() {
+            return Err(MeshError::Invalid(format!(
+                "time {} is not finite",
+                self.time
+            )));
+        }
+        Ok(())
+    }
+
+    /// The snapshot as a vtkio unstructured grid (Float64 arrays, little endian).
+    fn to_vtk(&self) -> Vtk {
+        let flat = |v: &[[f64; 3]]| v.iter().flatten().copied().collect::<Vec<f64>>();
+        let mut connectivity = Vec::with_capacity(8 * self.hexes.len() + 2 * self.lines.len());
+        let mut offsets = Vec::with_capacity(self.hexes.len() + self.lines.len());
+        let mut types = Vec::with_capacity(offsets.capacity());
+        let cells = self
+            .hexes
+            .iter()
+            .map(|c| (&c[..], CellType::Hexahedron))
+            .chain(self.lines.iter().map(|c| (&c[..], CellType::Line)));
+        for (cell, kind) in cells {
+            connectivity.extend(cell.iter().map(|&k| k as u64));
+            offsets.push(connectivity.len() as u64);
+            types.push(kind);
+        }
+        // Per-hexahedron values, NaN on the lines.
+        let per_cell = |v: &[f64]| {
+            let mut all = v.to_vec();
+            all.resize(self.cell_part.len(), f64::NAN);
+            all
+        };
+        let piece = UnstructuredGridPiece {
+            points: flat(&self.points).into(),
+            cells: Cells {
+                cell_verts: VertexNumbers::XML {
+                    connectivity,
+                    offsets,
+                },
+                types,
+            },
+            data: Attributes {
+                point: vec![
+                    Attribute::vectors("displacement").with_data(flat(&self.displacement)),
+                    Attribute::vectors("velocity").with_data(flat(&self.velocity)),
+                ],
+                // The first is the active scalar ParaView colours by at first.
+                cell: vec![
+                    Attribute::scalars("von_mises", 1).with_data(per_cell(&self.von_mises)),
+                    Attribute::scalars("strain_energy_density", 1)
+                        .with_data(per_cell(&self.strain_energy_density)),
+                    Attribute::scalars("volume_ratio", 1).with_data(per_cell(&self.volume_ratio)),
+                    Attribute::scalars("part", 1).with_data(self.cell_part.clone()),
+                ],
+            },
+        };
+        Vtk {
+            version: Version::new_xml(1, 0),
+            title: String::new(),
+            byte_order: ByteOrder::LittleEndian,
+            data: DataSet::inline(piece),
+            file_path: None,
+        }
+    }
+}
+
+/// The index of part `name` in the model's parts, −1 for none.
+fn part_index(sim: &Simulation, name: Option<&str>) -> i32 {
+    name.and_then(|n| sim.model().parts.iter().position(|p| p == n))
+        .map_or(-1, |i| i as i32)
+}
+
+/// Writes `snapshot` to `path` (a `.vtu`), atomically.
+pub fn write_vtu(path: &Path, snapshot: &MeshSnapshot) -> Result<(), MeshError> {
+    snapshot.validate()?;
+    let mut bytes = Vec::new();
+    snapshot
+        .to_vtk()
+        .write_xml(&mut bytes)
+        .map_err(|e| MeshError::Vtk {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    write_atomic(path, &bytes)?;
+    Ok(())
+}
+
+/// The `.pvd` collection listing `entries` (time, file name relative to the
+/// `.pvd`), in that order.
+fn pvd_bytes(entries: &[(f64, String)]) -> io::Result<Vec<u8>> {
+    let mut w = quick_xml::Writer::new_with_indent(Vec::new(), b' ', 2);
+    w.write_event(Event::Decl(BytesDecl::new("1.0", None, None)))?;
+    w.write_event(Event::Start(BytesStart::new("VTKFile").with_attributes([
+        ("type", "Collection"),
+        ("version", "0.1"),
+        ("byte_order", "LittleEndian"),
+    ])))?;
+    w.write_event(Event::Start(BytesStart::new("Collection")))?;
+    for (time, file) in entries {
+        // `{}` of an f64 is the shortest text that reads back to the same value.
+        let time = time.to_string();
+        w.write_event(Event::Empty(BytesStart::new("DataSet").with_attributes([
+            ("timestep", time.as_str()),
+            ("group", ""),
+            ("part", "0"),
+            ("file", file.as_str()),
+        ])))?;
+    }
+    w.write_event(Event::End(BytesEnd::new("Collection")))?;
+    w.write_event(Event::End(BytesEnd::new("VTKFile")))?;
+    let mut bytes = w.into_inner();
+    bytes.push(b'\n');
+    Ok(bytes)
+}
+
+/// A time series of snapshots in one folder: `<prefix>_<nnnnn>.vtu` (n from 0,
+/// zero-padded to five digits) and `<prefix>.pvd`, which ParaView opens as one
+/// data set with a time axis.
+#[derive(Clone, Debug)]
+pub struct MeshSeries {
+    dir: PathBuf,
+    prefix: String,
+    /// (time, file name) of every snapshot written, in order.
+    entries: Vec<(f64, String)>,
+}
+
+impl MeshSeries {
+    /// A new, empty series in `dir` (created if missing) named `prefix`.
+    pub fn new(dir: impl Into<PathBuf>, prefix: &str) -> Result<MeshSeries, MeshError> {
+        let dir = dir.into();
+        if prefix.is_empty() || prefix.contains(['/', '\\']) {
+            return Err(MeshError::Invalid(format!(
+                "series prefix \"{prefix}\" must be a non-empty file name"
+            )));
+        }
+        std::fs::create_dir_all(&dir).map_err(|source| MeshError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        Ok(MeshSeries {
+            dir,
+            prefix: prefix.to_string(),
+            entries: Vec::new(),
+        })
+    }
+
+    /// Writes the next snapshot and rewrites the `.pvd` to list it; returns the
+    /// snapshot's path. Times must increase from snapshot to snapshot.
+    pub fn write(&mut self, snapshot: &MeshSnapshot) -> Result<PathBuf, MeshError> {
+        snapshot.validate()?;
+        if let Some(&(last, _)) = self.entries.last() {
+            if snapshot.time <= last {
+                return Err(MeshError::Invalid(format!(
+                    "time {} does not follow the last snapshot's {last}",
+                    snapshot.time
+                )));
+            }
+        }
+        let name = format!("{}_{:05}.vtu", self.prefix, self.entries.len());
+        let path = self.dir.join(&name);
+        write_vtu(&path, snapshot)?;
+        self.entries.push((snapshot.time, name));
+        let pvd = self.pvd_path();
+        let bytes = pvd_bytes(&self.entries).map_err(|source| MeshError::Io {
+            path: pvd.clone(),
+            source,
+        })?;
+        write_atomic(&pvd, &bytes)?;
+        Ok(path)
+    }
+
+    /// The series file, `<dir>/<prefix>.pvd`.
+    pub fn pvd_path(&self) -> PathBuf {
+        self.dir.join(format!("{}.pvd", self.prefix))
+    }
+
+    /// The folder of the series.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// (time [s], file name) of every snapshot written so far, in order.
+    pub fn entries(&self) -> &[(f64, String)] {
+        &self.entries
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fe::test_models::stretching_block;
+    use quick_xml::events::Event;
+    use vtkio::model::{IOBuffer, Piece};
+
+    /// Two unit cubes side by side along x (points 0–11, the shared face 1-2-5-6 ↔
+    /// 8-9-10-11 numbering below) and one line from point 0 to point 11, with
+    /// arrays whose every value is distinct.
+    fn two_cubes() -> MeshSnapshot {
+        let mut points = Vec::new();
+        for z in [0.0, 1.0] {
+            for (x, y) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)] {
+                points.push([x, y, z]);
+            }
+        }
+        for z in [0.0, 1.0] {
+            for y in [0.0, 1.0] {
+                points.push([2.0, y, z]);
+            }
+        }
+        // 8: (2,0,0) 9: (2,1,0) 10: (2,0,1) 11: (2,1,1)
+        let n = points.len();
+        MeshSnapshot {
+            time: 0.25,
+            displacement: (0..n).map(|i| [i as f64, 0.5, -1e-3 * i as f64]).collect(),
+            velocity: (0..n).map(|i| [0.0, -(i as f64), 2.5]).collect(),
+            points,
+            hexes: vec![[0, 1, 2, 3, 4, 5, 6, 7], [1, 8, 9, 2, 5, 10, 11, 6]],
+            lines: vec![[0, 11]],
+            cell_part: vec![1, 0, -1],
+            von_mises: vec![1.5e3, 2.25e4],
+            strain_energy_density: vec![12.0, 0.125],
+            volume_ratio: vec![1.01, 0.98],
+        }
+    }
+
+    /// The one inline piece of an unstructured grid read back from `path`.
+    fn read_back(path: &Path) -> UnstructuredGridPiece {
+        let vtk = Vtk::import(path).unwrap();
+        match vtk.data {
+            DataSet::UnstructuredGrid { mut pieces, .. } => {
+                assert_eq!(pieces.len(), 1);
+                match pieces.remove(0) {
+                    Piece::Inline(piece) => *piece,
+                    other => panic!("{other:?}"),
+                }
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    fn array<'a>(attributes: &'a [Attribute], name: &str) -> &'a IOBuffer {
+        attributes
+            .iter()
+            .find_map(|a| match a {
+                Attribute::DataArray(d) if d.name == name => Some(&d.data),
+                _ => None,
+            })
+            .unwrap_or_else(|| panic!("no array {name}"))
+    }
+
+    fn flat(v: &[[f64; 3]]) -> Vec<f64> {
+        v.iter().flatten().copied().collect()
+    }
+
+    /// The (timestep, file) of every DataSet in a .pvd, read with a plain XML
+    /// reader (not the writer's code); also checks the root is a Collection.
+    fn pvd_entries(path: &Path) -> Vec<(f64, String)> {
+        let text = std::fs::read_to_string(path).unwrap();
+        let mut reader = quick_xml::Reader::from_str(&text);
+        let (mut entries, mut root) = (Vec::new(), None);
+        loop {
+            match reader.read_event().unwrap() {
+                Event::Start(e) | Event::Empty(e) => {
+                    let attr = |name: &str| {
+                        e.try_get_attribute(name)
+                            .unwrap()
+                            .map(|a| a.unescape_value().unwrap().into_owned())
+                    };
+                    match e.name().as_ref() {
+                        b"VTKFile" => root = attr("type"),
+                        b"DataSet" => entries.push((
+                            attr("timestep").unwrap().parse().unwrap(),
+                            attr("file").unwrap(),
+                        )),
+                        _ => {}
+                    }
+                }
+                Event::Eof => break,
+                _ => {}
+            }
+        }
+        assert_eq!(root.as_deref(), Some("Collection"));
+        entries
+    }
+
+    #[test]
+    fn a_two_element_snapshot_reads_back_with_vtkio() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("two.vtu");
+        let snapshot = two_cubes();
+        write_vtu(&path, &snapshot).unwrap();
+        let piece = read_back(&path);
+
+        assert_eq!(
+            piece.points.cast_into::<f64>().unwrap(),
+            flat(&snapshot.points)
+        );
+        let (connectivity, offsets) = match &piece.cells.cell_verts {
+            VertexNumbers::XML {
+                connectivity,
+                offsets,
+            } => (connectivity.clone(), offsets.clone()),
+            VertexNumbers::Legacy { .. } => panic!("legacy cells in a .vtu"),
+        };
+        assert_eq!(
+            connectivity,
+            [0, 1, 2, 3, 4, 5, 6, 7, 1, 8, 9, 2, 5, 10, 11, 6, 0, 11]
+        );
+        assert_eq!(offsets, [8, 16, 18]);
+        // VTK_HEXAHEDRON = 12, VTK_LINE = 3.
+        let types: Vec<u8> = piece.cells.types.iter().map(|&t| t as u8).collect();
+        assert_eq!(types, [12, 12, 3]);
+
+        let point = &piece.data.point;
+        assert_eq!(
+            array(point, "displacement").cast_into::<f64>().unwrap(),
+            flat(&snapshot.displacement)
+        );
+        assert_eq!(
+            array(point, "velocity").cast_into::<f64>().unwrap(),
+            flat(&snapshot.velocity)
+        );
+        let cell = &piece.data.cell;
+        assert_eq!(array(cell, "part").cast_into::<i32>().unwrap(), [1, 0, -1]);
+        let values = |name: &str| array(cell, name).cast_into::<f64>().unwrap();
+        for (name, expected) in [
+            ("von_mises", [1.5e3, 2.25e4]),
+            ("strain_energy_density", [12.0, 0.125]),
+            ("volume_ratio", [1.01, 0.98]),
+        ] {
+            let v = values(name);
+            assert_eq!(v[..2], expected, "{name}");
+            assert!(v[2].is_nan(), "{name} on the line: {}", v[2]);
+        }
+    }
+
+    #[test]
+    fn the_pvd_lists_every_snapshot_with_its_time_in_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut series = MeshSeries::new(dir.path().join("mesh"), "arm").unwrap();
+        let mut snapshot = two_cubes();
+        snapshot.time = 0.0;
+        let first = series.write(&snapshot).unwrap();
+        let pvd = series.pvd_path();
+        assert_eq!(pvd, dir.path().join("mesh/arm.pvd"));
+        assert_eq!(pvd_entries(&pvd), [(0.0, "arm_00000.vtu".to_string())]);
+        snapshot.time = 0.01;
+        snapshot.points[3][2] += 1e-3;
+        let second = series.write(&snapshot).unwrap();
+        let listed = pvd_entries(&pvd);
+        assert_eq!(
+            listed,
+            [
+                (0.0, "arm_00000.vtu".to_string()),
+                (0.01, "arm_00001.vtu".to_string())
+            ]
+        );
+        assert_eq!(series.entries(), &listed[..]);
+        // Both files are there, each with its own snapshot, and nothing else (no
+        // temporary file left).
+        // Point 3's z, 0 then 1 mm.
+        assert_eq!(
+            read_back(&first).points.cast_into::<f64>().unwrap()[11],
+            0.0
+        );
+        assert_eq!(
+            read_back(&second).points.cast_into::<f64>().unwrap()[11],
+            1e-3
+        );
+        let mut names: Vec<String> = std::fs::read_dir(series.dir())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["arm.pvd", "arm_00000.vtu", "arm_00001.vtu"]);
+    }
+
+    #[test]
+    fn snapshot_file_names_carry_the_zero_padded_index() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut series = MeshSeries::new(dir.path(), "mesh").unwrap();
+        let mut snapshot = two_cubes();
+        for k in 0..11 {
+            snapshot.time = 0.01 * k as f64;
+            let path = series.write(&snapshot).unwrap();
+            assert_eq!(
+                path.file_name().unwrap().to_str().unwrap(),
+                format!("mesh_000{k:02}.vtu")
+            );
+        }
+        assert_eq!(series.entries()[10].1, "mesh_00010.vtu");
+        // A time that does not increase is refused, and nothing is listed for it.
+        let err = series.write(&snapshot).unwrap_err();
+        assert!(matches!(err, MeshError::Invalid(_)), "{err}");
+        assert_eq!(pvd_entries(&series.pvd_path()).len(), 11);
+    }
+
+    #[test]
+    fn an_unwritable_folder_is_an_error_naming_its_path() {
+        // A regular file where the folder should be: no folder can be made there
+        // (as root too, unlike a read-only folder).
+        let dir = tempfile::tempdir().unwrap();
+        let blocker = dir.path().join("results");
+        std::fs::write(&blocker, b"not a folder").unwrap();
+        let target = blocker.join("mesh");
+        let err = MeshSeries::new(&target, "arm").unwrap_err();
+        assert!(matches!(&err, MeshError::Io { path, .. } if *path == target));
+        assert!(
+            err.to_string().contains(&target.display().to_string()),
+            "{err}"
+        );
+        // Writing a snapshot into a folder that has gone names the file.
+        let mut series = MeshSeries::new(dir.path().join("gone"), "arm").unwrap();
+        std::fs::remove_dir(series.dir()).unwrap();
+        let err = series.write(&two_cubes()).unwrap_err();
+        let file = dir.path().join("gone/arm_00000.vtu");
+        assert!(
+            err.to_string().contains(&file.display().to_string()),
+            "{err}"
+        );
+        assert!(series.entries().is_empty());
+    }
+
+    #[test]
+    fn inconsistent_snapshots_are_refused_before_anything_is_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.vtu");
+        let mut short = two_cubes();
+        short.von_mises.pop();
+        let mut outside = two_cubes();
+        outside.lines[0][1] = 12;
+        for (snapshot, needle) in [(short, "von_mises has 1"), (outside, "point 12")] {
+            let err = write_vtu(&path, &snapshot).unwrap_err();
+            assert!(err.to_string().contains(needle), "{err}");
+        }
+        assert!(!path.exists());
+    }
+
+    #[test]
+    fn a_snapshot_from_the_simulation_renumbers_the_nodes_and_reads_the_solids() {
+        // Two cubes of a block stretching along x, after one step; the snapshot takes
+        // the model nodes in reverse order, so model node k is point 11 − k.
+        let model = stretching_block([2, 1, 1], 10.0);
+        let mut sim = Simulation::new(&model).unwrap();
+        sim.step().unwrap();
+        let nodes: Vec<usize> = (0..12).rev().collect();
+        let snapshot = MeshSnapshot::from_simulation(&mut sim, &nodes, 0..2, &[[0, 11]]).unwrap();
+        assert_eq!(snapshot.time, sim.time());
+        for (i, &k) in nodes.iter().enumerate() {
+            let x = sim.node_position(k).unwrap();
+            assert_eq!(snapshot.points[i], <[f64; 3]>::from(x));
+            let u = x - model.nodes[k].position;
+            assert_eq!(snapshot.displacement[i], <[f64; 3]>::from(u));
+            assert_eq!(
+                snapshot.velocity[i],
+                <[f64; 3]>::from(sim.node_velocity(k).unwrap())
+            );
+        }
+        for (e, hex) in snapshot.hexes.iter().enumerate() {
+            let Element::Hex8 {
+                nodes: model_hex, ..
+            } = &model.elements[e]
+            else {
+                unreachable!()
+            };
+            assert_eq!(*hex, model_hex.map(|k| 11 - k));
+            let state = sim.solid_state(e).unwrap();
+            assert_eq!(snapshot.von_mises[e], state.von_mises);
+            assert!(state.von_mises > 0.0);
+            assert_eq!(
+                snapshot.strain_energy_density[e],
+                state.strain_energy_density
+            );
+            assert_eq!(snapshot.volume_ratio[e], state.volume_ratio);
+        }
+        assert_eq!(snapshot.lines, [[11, 0]]);
+        // "tissue" is part 1 of the model; the line has none.
+        assert_eq!(snapshot.cell_part, [1, 1, -1]);
+        snapshot.validate().unwrap();
+
+        // A node missing from the list, an element that is not a hex8.
+        let err = MeshSnapshot::from_simulation(&mut sim, &nodes[1..], 0..2, &[]).unwrap_err();
+        assert!(err.to_string().contains("uses node 11"), "{err}");
+        let err = MeshSnapshot::from_simulation(&mut sim, &nodes, 0..3, &[]).unwrap_err();
+        assert!(err.to_string().contains("elements[2]"), "{err}");
+    }
+}
