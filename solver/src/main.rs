@@ -154,6 +154,10 @@ struct RunArgs {
     /// 26, 27 and 33): one rigid body, or the generated FE forearm.
     #[arg(long, value_enum)]
     lower_arm: Option<LowerArmArg>,
+    /// Deformable lower arm: write the deformed mesh to <out>/sim<id>/mesh/ (VTU files
+    /// and mesh.pvd for ParaView) every SECONDS of simulated time; 0 = none.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.01)]
+    mesh_every: f64,
     /// Closed loop: linear elbow damping [N m s/rad] instead of the default 2.6
     /// (docs/closed-loop.md §3; 0 = docs/model.md §6's joint without it).
     #[arg(long, value_name = "NMS_PER_RAD")]
@@ -195,6 +199,9 @@ impl RunArgs {
                 return Err(format!("--stop {t}: must be > 0"));
             }
         }
+        if !(self.mesh_every.is_finite() && self.mesh_every >= 0.0) {
+            return Err(format!("--mesh-every {}: must be >= 0", self.mesh_every));
+        }
         if let Some(d) = self.elbow_damping {
             if !(d.is_finite() && d >= 0.0) {
                 return Err(format!("--elbow-damping {d}: must be >= 0"));
@@ -216,6 +223,7 @@ impl RunArgs {
                 gains,
                 elbow_damping: self.elbow_damping,
                 lower_arm: self.lower_arm.map(LowerArmArg::table3),
+                mesh: None,
             },
             lower_arm: self.lower_arm.map(LowerArmArg::table3),
             ..RunOptions::default()
@@ -448,18 +456,35 @@ fn headline(r: &RunResult) -> String {
     parts.join(", ")
 }
 
+impl RunArgs {
+    /// The options of one run whose results go to `dir`: with the mesh files in
+    /// `dir/mesh` if asked for.
+    fn options_into(&self, dir: &Path) -> Result<RunOptions, String> {
+        let mut opts = self.options()?;
+        if self.mesh_every > 0.0 {
+            opts.closed_loop.mesh = Some((dir.join("mesh"), self.mesh_every));
+        }
+        Ok(opts)
+    }
+}
+
 fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), String> {
-    let opts = args.options()?;
     let (r, dir) = match id.parse::<u32>() {
         Ok(id) => {
             check_runnable(id)?;
-            let r = scenario::run(arm, id, &opts).map_err(|e| e.to_string())?;
             let dir = args.out.join(format!("sim{id}"));
+            let opts = args.options_into(&dir)?;
+            let r = scenario::run(arm, id, &opts).map_err(|e| e.to_string())?;
             (r, dir)
         }
         Err(_) if id.ends_with(".json") => {
             let path = Path::new(id);
             let sc = ClosedLoopScenario::from_json_file(path).map_err(|e| e.to_string())?;
+            let stem = path
+                .file_stem()
+                .map_or("scenario".into(), |s| s.to_string_lossy().into_owned());
+            let dir = args.out.join(stem);
+            let opts = args.options_into(&dir)?;
             let cl = ClosedLoopOptions {
                 stop: opts
                     .closed_loop
@@ -468,10 +493,7 @@ fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), String> {
                 ..opts.closed_loop.clone()
             };
             let r = scenario::closed_loop::run(arm, &sc, &cl).map_err(|e| e.to_string())?;
-            let stem = path
-                .file_stem()
-                .map_or("scenario".into(), |s| s.to_string_lossy().into_owned());
-            (r, args.out.join(stem))
+            (r, dir)
         }
         Err(_) => {
             return Err(format!(
@@ -562,7 +584,7 @@ fn cmd_matrix(
     for &id in &ids {
         check_runnable(id)?;
     }
-    let opts = args.options()?;
+    args.options()?; // checked before anything runs
     let threads = jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .clamp(1, ids.len().max(1));
@@ -592,8 +614,9 @@ fn cmd_matrix(
             s.spawn(|| loop {
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&id) = order.get(k) else { break };
-                let outcome = scenario::run(arm, id, &opts)
-                    .map_err(|e| e.to_string())
+                let outcome = args
+                    .options_into(&args.out.join(format!("sim{id}")))
+                    .and_then(|opts| scenario::run(arm, id, &opts).map_err(|e| e.to_string()))
                     .and_then(|r| {
                         report::write_run(&args.out, &r)
                             .map(|_| r)

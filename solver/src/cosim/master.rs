@@ -62,7 +62,14 @@ pub enum MasterError {
     },
     #[error("master options: {0}")]
     Options(String),
+    /// The observer (e.g. the mesh writer) failed.
+    #[error("output at t = {time} s: {message}")]
+    Output { time: f64, message: String },
 }
+
+/// Called with the FE state at t = 0 and after every macro step (e.g. to write mesh
+/// files); an error stops the run.
+pub type Observer<'a> = dyn FnMut(&mut Simulation) -> Result<(), String> + 'a;
 
 /// A controller the master can drive. Implementations: the FMU
 /// ([`super::fmu_link::FmuController`]) and [`InProcessController`].
@@ -179,6 +186,16 @@ pub fn run(
     link: &mut dyn ControllerLink,
     opts: &MasterOptions,
 ) -> Result<ClosedLoopTrace, MasterError> {
+    run_observed(fe, link, opts, &mut |_| Ok(()))
+}
+
+/// [`run`], showing the FE state to `observe` at t = 0 and after every macro step.
+pub fn run_observed(
+    fe: &FeArm,
+    link: &mut dyn ControllerLink,
+    opts: &MasterOptions,
+    observe: &mut Observer,
+) -> Result<ClosedLoopTrace, MasterError> {
     let h = opts.macro_step;
     if !(h.is_finite() && h > 0.0) {
         return Err(MasterError::Options(format!(
@@ -219,6 +236,8 @@ pub fn run(
     };
     let mut out = link.outputs().map_err(ctl_err(0.0))?;
     record(&mut tr, &mut sim, fe, 0.0, &out).map_err(fe_err(0.0))?;
+    let out_err = |time| move |message| MasterError::Output { time, message };
+    observe(&mut sim).map_err(out_err(0.0))?;
     for k in 0..n {
         let t = k as f64 * h;
         let t_next = if k + 1 == n {
@@ -242,6 +261,7 @@ pub fn run(
         sim.advance(t_next).map_err(fe_err(t))?;
         tr.fe_time_s += f0.elapsed().as_secs_f64();
         record(&mut tr, &mut sim, fe, t_next, &out).map_err(fe_err(t_next))?;
+        observe(&mut sim).map_err(out_err(t_next))?;
     }
     tr.macro_steps = n;
     tr.fe_steps = sim.steps();

@@ -380,6 +380,59 @@ impl MeshSeries {
     }
 }
 
+/// Writes a snapshot of the same mesh every `every` seconds of simulated time
+/// (the first at the first call), for a run loop to call after each of its steps.
+#[derive(Clone, Debug)]
+pub struct PeriodicMeshWriter {
+    series: MeshSeries,
+    every: f64,
+    next: f64,
+    nodes: Vec<usize>,
+    hexes: Range<usize>,
+}
+
+impl PeriodicMeshWriter {
+    /// A series `mesh.pvd` in `dir` of model nodes `nodes` and hex8 elements `hexes`.
+    pub fn new(
+        dir: impl Into<PathBuf>,
+        every: f64,
+        nodes: Vec<usize>,
+        hexes: Range<usize>,
+    ) -> Result<PeriodicMeshWriter, MeshError> {
+        if !(every.is_finite() && every > 0.0) {
+            return Err(MeshError::Invalid(format!(
+                "mesh interval {every} s must be > 0"
+            )));
+        }
+        Ok(PeriodicMeshWriter {
+            series: MeshSeries::new(dir, "mesh")?,
+            every,
+            next: 0.0,
+            nodes,
+            hexes,
+        })
+    }
+
+    /// Writes a snapshot if the simulation has reached the next output time (within
+    /// a millionth of the interval, so that runs landing on multiples of it write
+    /// there).
+    pub fn observe(&mut self, sim: &mut Simulation) -> Result<(), MeshError> {
+        if sim.time() + 1e-6 * self.every < self.next {
+            return Ok(());
+        }
+        let snapshot = MeshSnapshot::from_simulation(sim, &self.nodes, self.hexes.clone(), &[])?;
+        self.series.write(&snapshot)?;
+        while self.next <= sim.time() + 1e-6 * self.every {
+            self.next += self.every;
+        }
+        Ok(())
+    }
+
+    pub fn series(&self) -> &MeshSeries {
+        &self.series
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -20,6 +20,7 @@ use super::table3::{ClosedLoopLoad, ElbowJoint, Gains, Kind, LowerArm};
 use super::{lookup, round, RunResult, ScenarioError, Trace};
 use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, VolunteerRig};
 use crate::arm::ArmModel;
+use crate::report::mesh::PeriodicMeshWriter;
 use crate::cosim::master::{
     self, ClosedLoopTrace, ControllerLink, InProcessController, LinkInputs, MasterOptions,
 };
@@ -264,6 +265,9 @@ pub struct ClosedLoopOptions {
     pub elbow_damping: Option<f64>,
     /// The lower arm instead of the scenario's.
     pub lower_arm: Option<LowerArm>,
+    /// Mesh files of the deformable lower arm: the folder and the interval [s]
+    /// (`report::mesh`; nothing is written for the rigid arm).
+    pub mesh: Option<(std::path::PathBuf, f64)>,
 }
 
 impl Default for ClosedLoopOptions {
@@ -276,6 +280,7 @@ impl Default for ClosedLoopOptions {
             gains: None,
             elbow_damping: None,
             lower_arm: None,
+            mesh: None,
         }
     }
 }
@@ -375,13 +380,29 @@ pub fn run_with(
             ..FeArmOptions::default()
         },
     )?;
-    let tr = master::run(
+    let mut mesh = match (&opts.mesh, &fe.deformable) {
+        (Some((dir, every)), Some(d)) => Some(
+            PeriodicMeshWriter::new(
+                dir,
+                *every,
+                d.tissue_nodes.clone().collect(),
+                d.tissue_elements.clone(),
+            )
+            .map_err(|e| ScenarioError::Options(format!("mesh files: {e}")))?,
+        ),
+        _ => None,
+    };
+    let tr = master::run_observed(
         &fe,
         link.as_mut(),
         &MasterOptions {
             macro_step: opts.macro_step,
             stop,
             reference,
+        },
+        &mut |sim| match mesh.as_mut() {
+            Some(w) => w.observe(sim).map_err(|e| e.to_string()),
+            None => Ok(()),
         },
     )
     .map_err(|e| ScenarioError::Master { id, source: e })?;

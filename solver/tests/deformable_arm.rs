@@ -1,0 +1,215 @@
+//! The deformable lower arm as an FE model (`arm::fe_model` with
+//! `LowerArmModel::Deformable`, `arm::deformable::fe_parts`): what the engine
+//! assembles against what the generator computed, where the muscles insert, and a
+//! shortened closed-loop run with its mesh files. The long runs (2 s) are
+//! benchmarks and `armsim run 33`, not tests.
+
+use solver::arm::deformable::{Bone, DeformableArmParams, SliceKind};
+use solver::arm::fe_model::{self, FeArm, FeArmOptions, LowerArmModel, LOWER_ARM_BODY};
+use solver::arm::ArmModel;
+use solver::fe::Simulation;
+use solver::scenario::{self, ClosedLoopOptions, LowerArm, RunOptions};
+
+fn deformable(hand_mass: bool) -> (ArmModel, FeArm, Simulation) {
+    let arm = ArmModel::bundled().unwrap();
+    let fe = fe_model::build(
+        &arm,
+        &FeArmOptions {
+            hand_mass,
+            lower_arm: LowerArmModel::Deformable(Box::default()),
+            ..FeArmOptions::default()
+        },
+    )
+    .unwrap();
+    let sim = Simulation::new(&fe.model).unwrap();
+    (arm, fe, sim)
+}
+
+#[test]
+fn the_engine_assembles_the_mass_the_generator_computed() {
+    // Two accountings of the same arm. The generator: each element's flesh at ρ times
+    // its share outside the bones (6³ samples), by 2 × 2 × 2 Gauss quadrature, plus
+    // the slices' cylinders. The engine: every element at full ρ lumped to its 8
+    // nodes, the nodes tied to a slice summed into its body with the slice's excess
+    // lump (bone − displaced flesh), the free nodes as point masses. They differ by
+    // the share's sampling (mass, ~0.1 %) and by lumping: the second moment of a
+    // lumped element exceeds the consistent one by about Σ m h²/12 over its size h ≈
+    // 10 mm, relative to m r² at r ≈ 0.12 m: ≈ 0.6 % at most for the inertia and less
+    // for the centre of mass (lumping keeps first moments exactly).
+    for hand_mass in [false, true] {
+        let (_, fe, sim) = deformable(hand_mass);
+        let (c, n) = (fe.axis_point, fe.axis);
+        let engine = fe.lower_arm_mass_properties(&sim);
+        let d = fe.deformable.as_ref().unwrap();
+        let gen = d.mesh.mass_properties(hand_mass);
+        // the model is built at 88° = the generator's posture: no rotation between them
+        let (fr_c, fr_n) = (d.mesh.frame.origin, d.mesh.frame.axis);
+        assert!((fr_c - c).norm() < 1e-12 && (fr_n - n).norm() < 1e-12);
+        let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+        assert!(
+            rel(engine.mass, gen.mass) < 2e-3,
+            "mass {} vs {}",
+            engine.mass,
+            gen.mass
+        );
+        assert!(
+            rel(
+                engine.distance_from_axis(&c, &n),
+                gen.distance_from_axis(&c, &n)
+            ) < 3e-3,
+            "COM {} vs {}",
+            engine.distance_from_axis(&c, &n),
+            gen.distance_from_axis(&c, &n)
+        );
+        assert!(
+            rel(engine.about_axis(&c, &n), gen.about_axis(&c, &n)) < 6e-3,
+            "inertia {} vs {}",
+            engine.about_axis(&c, &n),
+            gen.about_axis(&c, &n)
+        );
+        // FeArm reports the pieces' own sum (full-density flesh + lumps): the engine's
+        // nodal lumping of the same masses keeps the mass exactly.
+        assert!(rel(engine.mass, d.mass_properties.mass) < 1e-9);
+    }
+}
+
+#[test]
+fn regression_the_calibrated_arm_has_the_rigid_lower_arms_mass_and_inertia() {
+    // Regression of the calibration (the circumferences were solved for these): mass
+    // and inertia about the elbow axis within the 2 % asked for, as the engine
+    // assembles them; the centre of mass is short of the rigid arm's 0.140 m (a
+    // tapered forearm cannot reach it, docs/deformable-arm.md §5).
+    let arm = ArmModel::bundled().unwrap();
+    for hand_mass in [false, true] {
+        let (_, fe, sim) = deformable(hand_mass);
+        let mp = fe.lower_arm_mass_properties(&sim);
+        let (c, n) = (fe.axis_point, fe.axis);
+        let la = &arm.data().lower_arm;
+        let mass = la.mass_kg + if hand_mass { la.hand_mass.mass_kg } else { 0.0 };
+        assert!((mp.mass / mass - 1.0).abs() < 0.02, "{} vs {mass}", mp.mass);
+        let i = arm.lower_arm_inertia(hand_mass);
+        assert!(
+            (mp.about_axis(&c, &n) / i - 1.0).abs() < 0.02,
+            "{} vs {i}",
+            mp.about_axis(&c, &n)
+        );
+        if !hand_mass {
+            let com = mp.distance_from_axis(&c, &n);
+            assert!((0.115..0.123).contains(&com), "{com}");
+        }
+    }
+}
+
+#[test]
+fn the_elbow_turns_the_proximal_ulna_patch_and_muscles_insert_on_their_bones() {
+    let (_, fe, sim) = deformable(false);
+    let d = fe.deformable.as_ref().unwrap();
+    let slice_of_body = |b: usize| {
+        let s = d.slice_body.iter().position(|&x| x == b).unwrap();
+        &d.mesh.slices[s]
+    };
+    assert_eq!(
+        slice_of_body(LOWER_ARM_BODY).kind,
+        SliceKind::ProximalUlnaPatch
+    );
+    // Each insertion node is slaved to a slice of the bone the muscle inserts on
+    // (anatomy: biceps on the radial tuberosity, brachialis on the ulnar tuberosity,
+    // brachioradialis on the distal radius, pronator teres mid-radius, the triceps on
+    // the olecranon, i.e. the proximal ulna patch).
+    let model = sim.model();
+    for (i, &e) in fe.muscle_elements.iter().enumerate() {
+        let solver::fe::model::Element::Muscle {
+            name, insertion, ..
+        } = &model.elements[e]
+        else {
+            panic!("element {e} is not a muscle")
+        };
+        let body = sim
+            .bodies()
+            .iter()
+            .position(|b| b.nodes.contains(insertion))
+            .unwrap_or_else(|| panic!("{name}: insertion node {insertion} is not slaved"));
+        let slice = slice_of_body(body);
+        let expected = match name.as_str() {
+            n if n.starts_with("biceps") || n == "brachioradialis" || n == "pronator_teres" => {
+                Bone::Radius
+            }
+            n if n.starts_with("brachialis") || n.starts_with("triceps") => Bone::Ulna,
+            _ => continue,
+        };
+        assert_eq!(slice.bone, expected, "{name} (muscle {i})");
+        if name.starts_with("triceps") {
+            assert_eq!(slice.kind, SliceKind::ProximalUlnaPatch, "{name}");
+        }
+        if name == "brachioradialis" {
+            // the base of the radial styloid: one of the two distal slices of ten
+            assert!(slice.index_in_bone >= 8, "{name}: slice {}", slice.index_in_bone);
+        }
+    }
+    // every slice body holds at least three tissue nodes (a patch, not a point)
+    for &b in &d.slice_body {
+        assert!(sim.bodies()[b].nodes.len() >= 3, "body {b}");
+    }
+}
+
+#[test]
+fn added_rotary_inertia_sets_the_step_and_is_counted() {
+    // Without the slices' added rotary inertia a muscle pulling off a light slice's
+    // axis sets a step of about 1.5 µs; with the default 1e-5 kg m² the step is
+    // several times longer, and the added inertia is part of the inertia the
+    // regression test above checks.
+    let arm = ArmModel::bundled().unwrap();
+    let dt = |added: f64| {
+        let fe = fe_model::build(
+            &arm,
+            &FeArmOptions {
+                lower_arm: LowerArmModel::Deformable(Box::new(DeformableArmParams {
+                    slice_added_inertia: added,
+                    ..DeformableArmParams::default()
+                })),
+                flexor_activation: 0.03,
+                extensor_activation: 0.05,
+                ..FeArmOptions::default()
+            },
+        )
+        .unwrap();
+        Simulation::new(&fe.model).unwrap().stable_dt().unwrap().0
+    };
+    let (bare, scaled) = (dt(0.0), dt(DeformableArmParams::default().slice_added_inertia));
+    assert!(scaled > 3.0 * bare, "{bare} → {scaled}");
+}
+
+#[test]
+fn a_short_closed_loop_run_on_the_deformable_arm_holds_and_writes_its_mesh() {
+    // Simulation 27 for 20 ms on the deformable arm: gravity is on from t = 0, the
+    // controller's delay is 34 ms, so the arm falls freely at first: the angle moves
+    // by about ½ (g·r/(I/m))·t² — with m g r = 1.35·9.81·0.12 ≈ 1.6 N m on
+    // I ≈ 0.032 kg m² resisted by the co-contraction's stiffness, well under 2° in
+    // 20 ms (1.6/0.032·0.02²/2 = 0.01 rad = 0.6°). And the mesh files: a snapshot
+    // at 0, 10 and 20 ms and the series listing them.
+    let arm = ArmModel::bundled().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = dir.path().join("mesh");
+    let r = scenario::run(
+        &arm,
+        27,
+        &RunOptions {
+            lower_arm: Some(LowerArm::Deformable),
+            closed_loop: ClosedLoopOptions {
+                stop: Some(0.02),
+                mesh: Some((mesh.clone(), 0.01)),
+                ..ClosedLoopOptions::default()
+            },
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(r.summary["lower_arm"], "deformable");
+    let angle = r.trace.angle.last().copied().unwrap().to_degrees();
+    assert!((angle - 88.0).abs() < 2.0, "{angle}");
+    for k in 0..3 {
+        assert!(mesh.join(format!("mesh_{k:05}.vtu")).is_file(), "snapshot {k}");
+    }
+    let pvd = std::fs::read_to_string(mesh.join("mesh.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 3, "{pvd}");
+}
