@@ -3,7 +3,7 @@
 
 use solver::arm::ArmModel;
 use solver::scenario::closed_loop::{self, ELBOW_DAMPER_NMS_PER_RAD};
-use solver::scenario::{ClosedLoopOptions, ClosedLoopScenario, Gains, RunResult};
+use solver::scenario::{ClosedLoopOptions, ClosedLoopScenario, Gains, LowerArm, RunResult};
 
 fn arm() -> ArmModel {
     ArmModel::bundled().expect("bundled arm")
@@ -375,8 +375,8 @@ fn scenario_files_are_read_and_checked() {
             "duration_s",
         ),
         (
-            r#"{"load_case": "x", "duration_s": 1, "load": "gravity", "gains": {"kp": 1, "ki": 0, "kd": 0}, "lower_arm": "deformable"}"#,
-            "lower_arm",
+            r#"{"load_case": "x", "duration_s": 1, "load": "gravity", "gains": {"kp": 1, "ki": 0, "kd": 0}, "lower_arm": "soft"}"#,
+            "soft",
         ),
         (
             r#"{"load_case": "x", "duration_s": 1, "load": "wind", "gains": {"kp": 1, "ki": 0, "kd": 0}}"#,
@@ -395,11 +395,28 @@ fn scenario_files_are_read_and_checked() {
 
 #[test]
 fn rows_that_need_later_models_say_so() {
-    for (id, what) in [(28, "contact elbow"), (33, "deformable"), (34, "contact")] {
+    for (id, what) in [(28, "contact elbow"), (34, "contact")] {
         let e = ClosedLoopScenario::table3(id).unwrap_err().to_string();
         assert!(e.contains(what) && e.contains(&id.to_string()), "{e}");
     }
     assert!(ClosedLoopScenario::table3(5).is_err());
+    // 33 is 32 on the deformable lower arm; 26 and 27 stay rigid by default
+    let s33 = ClosedLoopScenario::table3(33).unwrap();
+    assert_eq!(s33.lower_arm, LowerArm::Deformable);
+    let s32 = ClosedLoopScenario::table3(32).unwrap();
+    assert_eq!(
+        ClosedLoopScenario {
+            id: s32.id,
+            load_case: s32.load_case.clone(),
+            lower_arm: LowerArm::Rigid,
+            ..s33
+        },
+        s32,
+        "33 differs from 32 only by its lower arm"
+    );
+    for id in [26, 27] {
+        assert_eq!(ClosedLoopScenario::table3(id).unwrap().lower_arm, LowerArm::Rigid);
+    }
 }
 
 #[test]

@@ -15,7 +15,8 @@
 //! the trial ([`commit_viscous_states`]). An explicit commit rather than a
 //! time-keyed rule keeps "once per step" visible in `Simulation::step_within`.
 
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
 
 use crate::fe::elements::hex8::{
     cauchy_stress, von_mises, Hex8, Hex8Error, Hex8Response, HourglassControl,
@@ -82,7 +83,26 @@ pub(crate) struct Solid {
     /// The stored energy per unit reference volume W(F) [J/m³] at the last
     /// force evaluation.
     pub energy_density: f64,
+    /// What the last evaluation gives the nodes (kept here so that the elements can
+    /// be evaluated in parallel and their forces added in element order).
+    pub evaluated: Result<NodalForces, Hex8Error>,
 }
+
+/// One element's forces on its eight nodes by energy category (−f_int split into
+/// internal, hourglass and bulk-viscosity parts), its stable step and the energy its
+/// material dissipated over the step.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct NodalForces {
+    pub internal: [Vector3<f64>; 8],
+    pub hourglass: [Vector3<f64>; 8],
+    pub damping: [Vector3<f64>; 8],
+    pub dt: f64,
+    pub dissipated: f64,
+}
+
+/// Below this many solids the element loop runs on the calling thread: the work
+/// per element (about a microsecond) does not pay for waking the thread pool.
+const PARALLEL_MIN_SOLIDS: usize = 256;
 
 /// What a viewer shows of a hex8 element: its state at the centre at the last
 /// force evaluation ([`crate::fe::Simulation::solid_state`]).
@@ -133,6 +153,7 @@ impl Solid {
             stress: Matrix3::zeros(),
             deformation_gradient: Matrix3::identity(),
             energy_density: 0.0,
+            evaluated: Ok(NodalForces::default()),
         }
     }
 
@@ -190,42 +211,75 @@ pub(crate) fn add_solid_forces(
     forces: &mut Forces,
     stable: &mut StableStep,
 ) -> Result<(), SimError> {
-    for solid in solids.iter_mut() {
-        let xs = solid.nodes.map(|k| at.nodes.x[k]);
-        let vs = solid.nodes.map(|k| at.nodes.v[k]);
-        let (r, dissipated) = solid.evaluate(&xs, &vs, dt).map_err(|e| match e {
+    // Each element is evaluated on its own (on every core for a big mesh), then the
+    // forces are added to the nodes in element order, on this thread: the sums are the
+    // same bits whatever the number of threads.
+    let evaluate = |solid: &mut Solid| solid.evaluate_at(at, dt);
+    if solids.len() >= PARALLEL_MIN_SOLIDS {
+        solids.par_iter_mut().with_min_len(32).for_each(evaluate);
+    } else {
+        solids.iter_mut().for_each(evaluate);
+    }
+    for solid in solids.iter() {
+        let element = solid.element;
+        let f = solid.evaluated.as_ref().map_err(|e| match *e {
             Hex8Error::Inverted { jacobian } => SimError::InvertedElement {
                 time: at.time,
-                element: solid.element,
+                element,
                 jacobian,
             },
-            other => SimError::Element {
+            ref other => SimError::Element {
                 time: at.time,
-                element: solid.element,
+                element,
                 reason: other.to_string(),
             },
         })?;
-        forces.solid_dissipation += dissipated;
+        forces.solid_dissipation += f.dissipated;
         for (i, &k) in solid.nodes.iter().enumerate() {
-            let hg = r.hourglass_forces[i];
-            let bulk = r.bulk_viscosity_forces[i];
-            forces.nodal[Category::Internal as usize][k] -= r.forces[i] - hg - bulk;
-            forces.nodal[Category::Hourglass as usize][k] -= hg;
-            forces.nodal[Category::Damping as usize][k] -= bulk;
+            forces.nodal[Category::Internal as usize][k] += f.internal[i];
+            forces.nodal[Category::Hourglass as usize][k] += f.hourglass[i];
+            forces.nodal[Category::Damping as usize][k] += f.damping[i];
         }
-        let element = solid.element;
-        // The element-eigenvalue bound, not l/c: l/c exceeds the true limit for
-        // ν ≳ 0.4 (soft tissue) and one-element-thick regions (docs/solid-element.md §4),
-        // and an engine users trust must be stable at its default safety factor.
-        // A mass-scaled element's step grows with the square root of its mass.
-        let dt = r.critical_dt_bound * solid.mass_factor.sqrt();
-        solid.volume_ratio = r.volume_ratio;
-        solid.stress = r.stress;
-        solid.deformation_gradient = r.deformation_gradient;
-        solid.energy_density = r.energy_density;
-        stable.limit(dt, || format!("elements[{element}] (hex8)"));
+        stable.limit(f.dt, || format!("elements[{element}] (hex8)"));
     }
     Ok(())
+}
+
+impl Solid {
+    /// Evaluates the element at the state `at` (`dt` after its committed viscous
+    /// state) and keeps the result in `evaluated` and the state fields; the error,
+    /// if any, is turned into the engine's (naming element and time) by the caller.
+    fn evaluate_at(&mut self, at: &State, dt: f64) {
+        let xs = self.nodes.map(|k| at.nodes.x[k]);
+        let vs = self.nodes.map(|k| at.nodes.v[k]);
+        self.evaluated = match self.evaluate(&xs, &vs, dt) {
+            Err(e) => Err(e),
+            Ok((r, dissipated)) => {
+                let mut f = NodalForces {
+                    // The element-eigenvalue bound, not l/c: l/c exceeds the true limit
+                    // for ν ≳ 0.4 (soft tissue) and one-element-thick regions
+                    // (docs/solid-element.md §4), and an engine users trust must be
+                    // stable at its default safety factor. A mass-scaled element's
+                    // step grows with the square root of its mass.
+                    dt: r.critical_dt_bound * self.mass_factor.sqrt(),
+                    dissipated,
+                    ..NodalForces::default()
+                };
+                for i in 0..8 {
+                    let hg = r.hourglass_forces[i];
+                    let bulk = r.bulk_viscosity_forces[i];
+                    f.internal[i] = -(r.forces[i] - hg - bulk);
+                    f.hourglass[i] = -hg;
+                    f.damping[i] = -bulk;
+                }
+                self.volume_ratio = r.volume_ratio;
+                self.stress = r.stress;
+                self.deformation_gradient = r.deformation_gradient;
+                self.energy_density = r.energy_density;
+                Ok(f)
+            }
+        };
+    }
 }
 
 /// Makes the trial viscous states (from the forces at x_n) the committed ones:
