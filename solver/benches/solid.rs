@@ -8,13 +8,20 @@
 //! * `engine_step_10k`: `Simulation::step` of the same block built as a model
 //!   (fixed face, constant tip load), everything the engine does per step.
 //!
+//! * `ogden_hex8_compute`: one Ogden–Prony hex8 evaluation as the engine does it
+//!   (committed viscous state copied to the trial one, `Hex8::compute_with` with
+//!   `OgdenPronyStep`): the arm's flesh (Ogden μ = 35 Pa, α = 20, ν = 0.49998, Prony
+//!   0.8/1.8/2.2 kPa at 6/50/600 s⁻¹, ρ = 1100 kg/m³), a 10 mm cube with a small
+//!   seeded random deformation, Δt = 0.1 ms.
+//! * `ogden_update`: the material alone (`OgdenProny::update`) at that F.
+//!
 //! Short measurement (the CI does not run benches): `cargo bench -p solver --bench solid`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::{Matrix3, Vector3};
 use solver::fe::curve::Curve;
 use solver::fe::elements::hex8::{Hex8, HourglassControl, NATURAL_COORDINATES};
-use solver::fe::materials::NeoHookean;
+use solver::fe::materials::{NeoHookean, OgdenProny, OgdenPronyStep, OgdenTerm, PronyTerm};
 use solver::fe::mesh;
 use solver::fe::model::{Control, Element, Load, Material, Model, Motion, Node, RigidBody};
 use solver::fe::Simulation;
@@ -196,5 +203,80 @@ fn engine_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, single_element, element_loop, engine_step);
+/// VIVA+'s flesh (Naseri et al. 2018), as in `ogden_prony.rs`'s tests.
+fn flesh() -> OgdenProny {
+    OgdenProny {
+        density: 1100.0,
+        ogden: vec![OgdenTerm {
+            mu: 35.0,
+            alpha: 20.0,
+        }],
+        poisson: 0.49998,
+        prony: [(800.0, 6.0), (1800.0, 50.0), (2200.0, 600.0)]
+            .map(|(g, b)| PronyTerm {
+                shear_modulus: g,
+                decay: b,
+            })
+            .to_vec(),
+    }
+}
+
+fn ogden_element(c: &mut Criterion) {
+    // A 10 mm cube, each node moved by a seeded random ~1 % of the edge.
+    let mut seed: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut uniform = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let reference: [Vector3<f64>; 8] =
+        NATURAL_COORDINATES.map(|n| Vector3::new(n[0], n[1], n[2]) * 0.005);
+    let hex = Hex8::new(&reference).expect("valid element");
+    let x = reference.map(|p| p + Vector3::new(uniform(), uniform(), uniform()) * 1e-4);
+    let v = reference.map(|_| Vector3::new(uniform(), uniform(), uniform()) * 1e-2);
+    let mat = flesh();
+    let moduli = mat.element_moduli();
+    let hg = HourglassControl::default();
+    let dt = 1e-4;
+    // A committed state with Maxwell stresses in it (a few steps of the same motion).
+    let mut committed = mat.initial_state();
+    for _ in 0..5 {
+        let mut law = OgdenPronyStep::new(&mat, moduli, dt, &mut committed);
+        hex.compute_with(&x, &v, &mut law, &hg).expect("valid");
+    }
+    let mut trial = committed.clone();
+    let f = hex.deformation_gradient(&x);
+    let mut group = c.benchmark_group("solid");
+    group
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1));
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("ogden_hex8_compute", |b| {
+        b.iter(|| {
+            trial.clone_from(black_box(&committed));
+            let mut law = OgdenPronyStep::new(&mat, moduli, black_box(dt), &mut trial);
+            let r = hex
+                .compute_with(black_box(&x), black_box(&v), &mut law, black_box(&hg))
+                .expect("valid");
+            black_box(law.dissipated());
+            r
+        })
+    });
+    group.bench_function("ogden_update", |b| {
+        b.iter(|| {
+            trial.clone_from(black_box(&committed));
+            mat.update(black_box(&f), black_box(dt), &mut trial)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    single_element,
+    element_loop,
+    engine_step,
+    ogden_element
+);
 criterion_main!(benches);

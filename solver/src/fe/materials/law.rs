@@ -141,13 +141,10 @@ impl SolidLaw for OgdenPronyStep<'_> {
         self.moduli
     }
 
-    fn stress(
-        &mut self,
-        f: &Matrix3<f64>,
-        _f_inv_t: &Matrix3<f64>,
-        _j: f64,
-    ) -> (Matrix3<f64>, f64) {
-        let r = self.material.update(f, self.dt, self.state);
+    fn stress(&mut self, f: &Matrix3<f64>, f_inv_t: &Matrix3<f64>, j: f64) -> (Matrix3<f64>, f64) {
+        let r = self
+            .material
+            .update_with(f, Some(f_inv_t), j, self.dt, self.state);
         self.dissipated = r.dissipated_energy_density;
         (r.first_piola, r.stored_energy_density)
     }

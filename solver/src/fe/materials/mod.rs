@@ -8,6 +8,7 @@
 pub mod law;
 pub mod neo_hookean;
 pub mod ogden_prony;
+pub mod sym_eigen3;
 
 pub use law::{ElementModuli, NeoHookeanLaw, OgdenPronyStep, SolidLaw};
 pub use neo_hookean::{Lame, MaterialError, NeoHookean};

@@ -32,9 +32,10 @@
 //! The work done on the material minus these stored energies is what the dashpots
 //! dissipated, which the engine books as damping in its energy balance.
 
-use nalgebra::{Matrix3, SymmetricEigen};
+use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
+use super::sym_eigen3::sym_eigen3;
 use super::MaterialError;
 
 /// One Ogden term: μ_j [Pa] and α_j (dimensionless); μ_j·α_j > 0.
@@ -182,47 +183,77 @@ impl OgdenProny {
 
     /// Elastic strain energy W(F) per unit reference volume [J/m³]; NaN for J ≤ 0.
     pub fn strain_energy_density(&self, f: &Matrix3<f64>) -> f64 {
-        let Some((stretches, _, j)) = principal_stretches(f) else {
-            return f64::NAN;
-        };
-        let iso = j.powf(-1.0 / 3.0);
-        let deviatoric: f64 = self
-            .ogden
-            .iter()
-            .map(|t| {
-                t.mu / t.alpha
-                    * stretches
-                        .iter()
-                        .map(|l| (iso * l).powf(t.alpha) - 1.0)
-                        .sum::<f64>()
-            })
-            .sum();
-        deviatoric + self.bulk_modulus() * (j - 1.0 - j.ln())
+        let j = f.determinant();
+        self.principal_response(f, j).map_or(f64::NAN, |r| r.1)
     }
 
     /// Elastic first Piola–Kirchhoff stress P = τ F⁻ᵀ [Pa]; NaN for J ≤ 0.
     pub fn elastic_first_piola(&self, f: &Matrix3<f64>) -> Matrix3<f64> {
-        let Some((stretches, directions, j)) = principal_stretches(f) else {
-            return Matrix3::from_element(f64::NAN);
+        self.elastic(f, None, f.determinant()).0
+    }
+
+    /// The elastic P and W at F from one eigen-decomposition of b = F Fᵀ; `f_inv_t`
+    /// is F⁻ᵀ if the caller has it. NaN for J ≤ 0, a non-finite or singular F.
+    fn elastic(
+        &self,
+        f: &Matrix3<f64>,
+        f_inv_t: Option<&Matrix3<f64>>,
+        j: f64,
+    ) -> (Matrix3<f64>, f64) {
+        let nan = (Matrix3::from_element(f64::NAN), f64::NAN);
+        let Some((kirchhoff, w)) = self.principal_response(f, j) else {
+            return nan;
         };
-        let Some(f_inv) = f.try_inverse() else {
-            return Matrix3::from_element(f64::NAN);
+        let p = match f_inv_t {
+            Some(f_inv_t) => kirchhoff * f_inv_t,
+            None => match f.try_inverse() {
+                Some(f_inv) => kirchhoff * f_inv.transpose(),
+                None => return nan,
+            },
         };
-        let iso = j.powf(-1.0 / 3.0);
-        let volumetric = self.bulk_modulus() * (j - 1.0);
-        let mut tau = [volumetric; 3];
+        (p, w)
+    }
+
+    /// The Kirchhoff stress τ and the energy W at F (J = det F), both from the same
+    /// principal stretches: `None` for J ≤ 0 or a non-finite F.
+    ///
+    /// λ̄_i^α = exp(α (ln λ_i − ⅓ ln J)) with ln λ_i = ½ ln(eig_i(b)), so each
+    /// stretch costs one `ln` and each Ogden term one `exp` per stretch. Repeated
+    /// stretches need no special case: τ = Σ τ_i n_i⊗n_i with equal τ_i on an
+    /// orthonormal basis of their eigenspace is the same tensor whichever basis
+    /// (at rest b = I exactly, the decomposition returns Q = I, λ̄_i = 1 and τ = 0
+    /// exactly).
+    fn principal_response(&self, f: &Matrix3<f64>, j: f64) -> Option<(Matrix3<f64>, f64)> {
+        if !(j > 0.0 && j.is_finite()) {
+            return None;
+        }
+        let b = f * f.transpose();
+        let (eig, n) = sym_eigen3(&b);
+        if !eig.iter().all(|e| e.is_finite()) {
+            return None;
+        }
+        let ln_j = j.ln();
+        // ln λ̄_i = ½ ln eig_i − ⅓ ln J (eig_i clamped at 0 as the square root was).
+        let ln_bar = eig.map(|e| 0.5 * e.max(0.0).ln() - ln_j / 3.0);
+        let k = self.bulk_modulus();
+        let mut tau = [k * (j - 1.0); 3];
+        let mut w = k * (j - 1.0 - ln_j);
         for t in &self.ogden {
-            let powers = stretches.map(|l| (iso * l).powf(t.alpha));
-            let mean = (powers[0] + powers[1] + powers[2]) / 3.0;
+            let powers = ln_bar.map(|l| (t.alpha * l).exp());
+            let sum = powers[0] + powers[1] + powers[2];
+            let mean = sum / 3.0;
             for (tau_i, power) in tau.iter_mut().zip(powers) {
                 *tau_i += t.mu * (power - mean);
             }
+            w += t.mu / t.alpha * (sum - 3.0);
         }
-        let mut kirchhoff = Matrix3::zeros();
-        for (n, tau_i) in directions.column_iter().zip(tau) {
-            kirchhoff += n * n.transpose() * tau_i;
-        }
-        kirchhoff * f_inv.transpose()
+        // τ = N diag(τ_i) Nᵀ, symmetric by construction.
+        let kirchhoff = Matrix3::from_fn(|r, c| {
+            n[(r, 0)] * n[(c, 0)] * tau[0]
+                + n[(r, 1)] * n[(c, 1)] * tau[1]
+                + n[(r, 2)] * n[(c, 2)] * tau[2]
+        });
+        Some((kirchhoff, w))
     }
 
     /// One evaluation at the end of a step of length `dt` [s] that took the point to
@@ -230,8 +261,20 @@ impl OgdenProny {
     /// stored energy. `dt = 0` leaves the Maxwell stresses as they are (an evaluation
     /// without time passing, e.g. at the start).
     pub fn update(&self, f: &Matrix3<f64>, dt: f64, state: &mut ViscousState) -> OgdenResponse {
-        let elastic = self.elastic_first_piola(f);
-        let w = self.strain_energy_density(f);
+        self.update_with(f, None, f.determinant(), dt, state)
+    }
+
+    /// [`Self::update`] with J = det F and (if the caller has it) F⁻ᵀ given, as the
+    /// element has them: one eigen-decomposition for the stress and the energy.
+    pub(crate) fn update_with(
+        &self,
+        f: &Matrix3<f64>,
+        f_inv_t: Option<&Matrix3<f64>>,
+        j: f64,
+        dt: f64,
+        state: &mut ViscousState,
+    ) -> OgdenResponse {
+        let (elastic, w) = self.elastic(f, f_inv_t, j);
         let dev_green = deviator(&(0.5 * (f.transpose() * f - Matrix3::identity())));
         let delta = dev_green - state.dev_green;
         let mut viscous = Matrix3::zeros();
@@ -289,20 +332,6 @@ fn deviator(a: &Matrix3<f64>) -> Matrix3<f64> {
     a - Matrix3::identity() * (a.trace() / 3.0)
 }
 
-/// Principal stretches (ascending), their directions (columns, in the current
-/// configuration: eigenvectors of b = F Fᵀ) and J = det F; `None` for J ≤ 0 or a
-/// non-finite F.
-fn principal_stretches(f: &Matrix3<f64>) -> Option<([f64; 3], Matrix3<f64>, f64)> {
-    let j = f.determinant();
-    if !(j > 0.0 && j.is_finite()) {
-        return None;
-    }
-    let b = f * f.transpose();
-    let eig = SymmetricEigen::new(b);
-    let stretches = [0, 1, 2].map(|i| eig.eigenvalues[i].max(0.0).sqrt());
-    Some((stretches, eig.eigenvectors, j))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -345,6 +374,170 @@ mod tests {
             minus[(r, c)] -= h;
             (m.strain_energy_density(&plus) - m.strain_energy_density(&minus)) / (2.0 * h)
         })
+    }
+
+    /// The law as first written (nalgebra's `SymmetricEigen`, `powf`, two
+    /// decompositions): the reference the fast path must equal to round-off.
+    fn reference_elastic(m: &OgdenProny, f: &Matrix3<f64>) -> (Matrix3<f64>, f64) {
+        let j = f.determinant();
+        let eig = nalgebra::SymmetricEigen::new(f * f.transpose());
+        let stretches = [0, 1, 2].map(|i| eig.eigenvalues[i].max(0.0).sqrt());
+        let iso = j.powf(-1.0 / 3.0);
+        let mut tau = [m.bulk_modulus() * (j - 1.0); 3];
+        let mut w = m.bulk_modulus() * (j - 1.0 - j.ln());
+        for t in &m.ogden {
+            let powers = stretches.map(|l| (iso * l).powf(t.alpha));
+            let mean = (powers[0] + powers[1] + powers[2]) / 3.0;
+            for (tau_i, power) in tau.iter_mut().zip(powers) {
+                *tau_i += t.mu * (power - mean);
+            }
+            w += t.mu / t.alpha * powers.iter().map(|p| p - 1.0).sum::<f64>();
+        }
+        let mut kirchhoff = Matrix3::zeros();
+        for (n, tau_i) in eig.eigenvectors.column_iter().zip(tau) {
+            kirchhoff += n * n.transpose() * tau_i;
+        }
+        (kirchhoff * f.try_inverse().unwrap().transpose(), w)
+    }
+
+    /// A seeded xorshift in [−1, 1).
+    fn rng(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
+    fn two_terms() -> OgdenProny {
+        OgdenProny {
+            ogden: vec![
+                OgdenTerm {
+                    mu: 35.0,
+                    alpha: 20.0,
+                },
+                OgdenTerm {
+                    mu: -12.0,
+                    alpha: -3.5,
+                },
+            ],
+            ..elastic_only()
+        }
+    }
+
+    /// The round-off of μ_j(λ̄_i^α_j − mean), ~α_j ulp of μ_j, which every form of the
+    /// law has (at ε = 1e-9 that is 1e-13 Pa against a deviatoric stress of 3.5e-7 Pa).
+    fn ogden_round_off(m: &OgdenProny) -> f64 {
+        m.ogden
+            .iter()
+            .map(|t| 30.0 * (t.mu * t.alpha).abs() * f64::EPSILON)
+            .sum()
+    }
+
+    #[test]
+    fn stress_with_known_principal_frame_is_exact_to_round_off() {
+        // F = R diag(s) with s_i = 1 + ε u_i (seeded; ε = 1e-9: nearly repeated
+        // stretches): b = R diag(s²) Rᵀ, so the exact τ = R diag(τ_i(s)) Rᵀ is known
+        // without any eigen-solver. The fast path is within round-off of it; the
+        // former nalgebra path was 100–1000× further off (4e-10 Pa at ε = 1e-9,
+        // 1e-5 Pa at ε = 0.3, against 4e-13 / 6e-9 here).
+        let mut next = rng(0x1234_5678_9ABC_DEF1);
+        for m in [elastic_only(), two_terms()] {
+            for k in 0..5000 {
+                let eps = [1e-9, 1e-6, 1e-3, 0.05, 0.3][k % 5];
+                let axis = nalgebra::Unit::new_normalize(Vector3::new(next(), next(), next()));
+                let r = Rotation3::from_axis_angle(&axis, 3.0 * next()).into_inner();
+                let s = [0, 1, 2].map(|_| 1.0 + eps * next());
+                let f = r * Matrix3::from_diagonal(&Vector3::from(s));
+                let j = f.determinant();
+                let iso = j.powf(-1.0 / 3.0);
+                let mut tau = [m.bulk_modulus() * (j - 1.0); 3];
+                for t in &m.ogden {
+                    let pw = s.map(|x| (iso * x).powf(t.alpha));
+                    let mean = (pw[0] + pw[1] + pw[2]) / 3.0;
+                    for (tau_i, p) in tau.iter_mut().zip(pw) {
+                        *tau_i += t.mu * (p - mean);
+                    }
+                }
+                let exact = r
+                    * Matrix3::from_diagonal(&Vector3::from(tau))
+                    * r.transpose()
+                    * f.try_inverse().unwrap().transpose();
+                let p = m.elastic_first_piola(&f);
+                let err = (p - exact).abs().max();
+                assert!(
+                    err <= 1e-13 * exact.abs().max() + ogden_round_off(&m),
+                    "ε = {eps}: error {err} on {exact}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fast_path_equals_the_former_nalgebra_law() {
+        // Against the law as first written (nalgebra's SymmetricEigen, powf), at
+        // random F = I + ε G: equal within the former path's own error (see the
+        // test above: it is the less accurate one, to ~4e-8 of |P| at ε = 1e-9 where
+        // |P| is mostly K(J − 1)), P to 1e-6 of its size + 1e-8 Pa,
+        // W to 1e-11 of its size + the Ogden terms' round-off.
+        let mut next = rng(0x2545_F491_4F6C_DD1D);
+        for m in [elastic_only(), two_terms()] {
+            for k in 0..5000 {
+                let eps = [1e-9, 1e-6, 1e-3, 0.05, 0.3][k % 5];
+                let f = Matrix3::identity() + Matrix3::from_fn(|_, _| next()) * eps;
+                let (p_ref, w_ref) = reference_elastic(&m, &f);
+                let p = m.elastic_first_piola(&f);
+                let w = m.strain_energy_density(&f);
+                assert!(
+                    (p - p_ref).abs().max() <= 1e-6 * p_ref.abs().max() + 1e-8,
+                    "ε = {eps}: {p} vs {p_ref}"
+                );
+                assert!(
+                    (w - w_ref).abs() <= 1e-11 * w_ref.abs() + ogden_round_off(&m),
+                    "ε = {eps}: {w} vs {w_ref}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn repeated_stretches_give_exact_finite_stress() {
+        // At rest (b = I exactly): P = 0 and W = 0 exactly, not round-off.
+        let m = flesh();
+        assert_eq!(
+            m.elastic_first_piola(&Matrix3::identity()),
+            Matrix3::zeros()
+        );
+        assert_eq!(m.strain_energy_density(&Matrix3::identity()), 0.0);
+        let mut state = m.initial_state();
+        let r = m.update(&Matrix3::identity(), 1e-4, &mut state);
+        assert_eq!(r.first_piola, Matrix3::zeros());
+        assert_eq!(r.stored_energy_density, 0.0);
+        // A rotation: b = I to round-off; the stress is round-off of K's scale.
+        let q = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.3).into_inner();
+        let p = m.elastic_first_piola(&q);
+        assert!(p.abs().max() < 1e-8, "{p}");
+        // Uniform dilation (triple stretch, rotated): pure pressure K(J − 1) J^(−1/3) per
+        // unit of F⁻ᵀ, i.e. P = K (J − 1) F⁻ᵀ.
+        for s in [1.001, 0.97, 1.2] {
+            let f = q * (Matrix3::identity() * s);
+            let j: f64 = s * s * s;
+            let expected = f.try_inverse().unwrap().transpose() * (m.bulk_modulus() * (j - 1.0));
+            let p = m.elastic_first_piola(&f);
+            assert!(p.iter().all(|x| x.is_finite()));
+            assert!(
+                (p - expected).abs().max() < 1e-12 * expected.abs().max(),
+                "{p} vs {expected}"
+            );
+        }
+        // Uniaxial stretch with two equal lateral stretches, in a rotated frame:
+        // the same as in the principal frame, rotated.
+        let d = Matrix3::from_diagonal(&Vector3::new(1.1, 0.96, 0.96));
+        let p_d = m.elastic_first_piola(&d);
+        let p_r = m.elastic_first_piola(&(q * d * q.transpose()));
+        let expected = q * p_d * q.transpose();
+        assert!((p_r - expected).abs().max() < 1e-11 * p_d.abs().max());
     }
 
     #[test]
