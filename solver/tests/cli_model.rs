@@ -238,3 +238,46 @@ fn arm_option_loads_another_file_and_names_file_and_field_on_error() {
     assert!(stderr(&o).contains("missing.json"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn model_describes_the_deformable_lower_arm_and_its_mesh() {
+    // The deformable forearm's keys. Independent values: the mesh counts follow from
+    // the generator's defaults (8 × 8 cells across, 28 layers, 10 slices per bone:
+    // 9·9·29 nodes, 8·8·28 hexahedra, 2·9 beams); mass and inertia are the rigid
+    // arm's within the 2 % the calibration aims for (paper: 324 / 760 kg cm²).
+    let o = armsim(&["model", "--lower-arm", "deformable"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mesh = &m["mesh"];
+    assert_eq!(mesh["nodes"], 9 * 9 * 29);
+    assert_eq!(mesh["solid_elements"], 8 * 8 * 28);
+    assert_eq!(mesh["beam_elements"], 18);
+    assert_eq!(mesh["rigid_slices"], 20);
+    // the 12 muscles and the 18 beams are the other elements
+    assert_eq!(mesh["other_elements"], 12 + 18);
+    assert_eq!(mesh["added_mass_kg"], 0.0);
+    assert!(mesh["stable_dt_s"].as_f64().unwrap() > 1e-6);
+    assert!(mesh["min_scaled_jacobian"].as_f64().unwrap() > 0.0);
+    // Regression check of the calibration against the paper's inertias.
+    let la = &m["lower_arm"];
+    let inertia = &paper()["inertia"];
+    let paper_kgm2 = |k: &str| inertia[k].as_f64().unwrap() * 1e-4;
+    let num = |k: &str| la[k].as_f64().unwrap();
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    assert!(rel(num("mass_kg"), 1.347) < 0.02);
+    assert!(
+        rel(
+            num("inertia_about_elbow_axis_kgm2"),
+            paper_kgm2("lower_arm_about_elbow_original_kg_cm2")
+        ) < 0.02
+    );
+    assert!(
+        rel(
+            num("inertia_about_elbow_axis_with_hand_mass_kgm2"),
+            paper_kgm2("lower_arm_about_elbow_with_added_mass_kg_cm2")
+        ) < 0.02
+    );
+    let hand = inertia["added_hand_mass_kg"].as_f64().unwrap();
+    assert!((num("hand_mass_kg") - hand).abs() < 1e-9);
+}
+
