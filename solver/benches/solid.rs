@@ -21,7 +21,7 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughpu
 use nalgebra::{Matrix3, Vector3};
 use solver::fe::curve::Curve;
 use solver::fe::elements::hex8::{Hex8, HourglassControl, NATURAL_COORDINATES};
-use solver::fe::materials::{NeoHookean, OgdenProny, OgdenPronyStep, OgdenTerm, PronyTerm};
+use solver::fe::materials::{NeoHookean, OgdenProny, OgdenPronyStep};
 use solver::fe::mesh;
 use solver::fe::model::{Control, Element, Load, Material, Model, Motion, Node, RigidBody};
 use solver::fe::Simulation;
@@ -205,20 +205,7 @@ fn engine_step(c: &mut Criterion) {
 
 /// VIVA+'s flesh (Naseri et al. 2018), as in `ogden_prony.rs`'s tests.
 fn flesh() -> OgdenProny {
-    OgdenProny {
-        density: 1100.0,
-        ogden: vec![OgdenTerm {
-            mu: 35.0,
-            alpha: 20.0,
-        }],
-        poisson: 0.49998,
-        prony: [(800.0, 6.0), (1800.0, 50.0), (2200.0, 600.0)]
-            .map(|(g, b)| PronyTerm {
-                shear_modulus: g,
-                decay: b,
-            })
-            .to_vec(),
-    }
+    OgdenProny::viva_plus_flesh()
 }
 
 fn ogden_element(c: &mut Criterion) {

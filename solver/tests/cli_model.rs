@@ -280,4 +280,3 @@ fn model_describes_the_deformable_lower_arm_and_its_mesh() {
     let hand = inertia["added_hand_mass_kg"].as_f64().unwrap();
     assert!((num("hand_mass_kg") - hand).abs() < 1e-9);
 }
-

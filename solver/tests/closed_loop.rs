@@ -415,7 +415,10 @@ fn rows_that_need_later_models_say_so() {
         "33 differs from 32 only by its lower arm"
     );
     for id in [26, 27] {
-        assert_eq!(ClosedLoopScenario::table3(id).unwrap().lower_arm, LowerArm::Rigid);
+        assert_eq!(
+            ClosedLoopScenario::table3(id).unwrap().lower_arm,
+            LowerArm::Rigid
+        );
     }
 }
 

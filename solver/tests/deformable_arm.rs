@@ -143,7 +143,11 @@ fn the_elbow_turns_the_proximal_ulna_patch_and_muscles_insert_on_their_bones() {
         }
         if name == "brachioradialis" {
             // the base of the radial styloid: one of the two distal slices of ten
-            assert!(slice.index_in_bone >= 8, "{name}: slice {}", slice.index_in_bone);
+            assert!(
+                slice.index_in_bone >= 8,
+                "{name}: slice {}",
+                slice.index_in_bone
+            );
         }
     }
     // every slice body holds at least three tissue nodes (a patch, not a point)
@@ -175,7 +179,10 @@ fn added_rotary_inertia_sets_the_step_and_is_counted() {
         .unwrap();
         Simulation::new(&fe.model).unwrap().stable_dt().unwrap().0
     };
-    let (bare, scaled) = (dt(0.0), dt(DeformableArmParams::default().slice_added_inertia));
+    let (bare, scaled) = (
+        dt(0.0),
+        dt(DeformableArmParams::default().slice_added_inertia),
+    );
     assert!(scaled > 3.0 * bare, "{bare} → {scaled}");
 }
 
@@ -208,7 +215,10 @@ fn a_short_closed_loop_run_on_the_deformable_arm_holds_and_writes_its_mesh() {
     let angle = r.trace.angle.last().copied().unwrap().to_degrees();
     assert!((angle - 88.0).abs() < 2.0, "{angle}");
     for k in 0..3 {
-        assert!(mesh.join(format!("mesh_{k:05}.vtu")).is_file(), "snapshot {k}");
+        assert!(
+            mesh.join(format!("mesh_{k:05}.vtu")).is_file(),
+            "snapshot {k}"
+        );
     }
     let pvd = std::fs::read_to_string(mesh.join("mesh.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), 3, "{pvd}");

@@ -7,9 +7,8 @@ use std::f64::consts::PI;
 
 use nalgebra::Vector3;
 use solver::fe::curve::Curve;
-use solver::fe::model::{
-    Control, Element, Load, Material, Model, Motion, Node, OgdenTerm, PronyTerm, RigidBody,
-};
+use solver::fe::materials::OgdenProny;
+use solver::fe::model::{Control, Element, Load, Material, Model, Motion, Node, RigidBody};
 use solver::fe::{deck, mesh, Simulation};
 
 type V3 = Vector3<f64>;
@@ -20,23 +19,12 @@ const SIDE: f64 = 0.01;
 /// The soft tissue of the arm (VIVA+ flesh, Naseri et al. 2018): μ₁ = 35 Pa,
 /// α₁ = 20, ν = 0.49998, Prony 800 / 1800 / 2200 Pa at 6 / 50 / 600 s⁻¹, ρ = 1100.
 fn flesh(viscous: bool) -> Material {
+    let m = OgdenProny::viva_plus_flesh();
     Material::OgdenProny {
-        density: 1100.0,
-        ogden: vec![OgdenTerm {
-            mu: 35.0,
-            alpha: 20.0,
-        }],
-        poisson: 0.49998,
-        prony: if viscous {
-            [(800.0, 6.0), (1800.0, 50.0), (2200.0, 600.0)]
-                .map(|(g, b)| PronyTerm {
-                    shear_modulus: g,
-                    decay: b,
-                })
-                .to_vec()
-        } else {
-            Vec::new()
-        },
+        density: m.density,
+        ogden: m.ogden,
+        poisson: m.poisson,
+        prony: if viscous { m.prony } else { Vec::new() },
         hourglass: None,
     }
 }

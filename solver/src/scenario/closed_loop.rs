@@ -20,10 +20,10 @@ use super::table3::{ClosedLoopLoad, ElbowJoint, Gains, Kind, LowerArm};
 use super::{lookup, round, RunResult, ScenarioError, Trace};
 use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, VolunteerRig};
 use crate::arm::ArmModel;
-use crate::report::mesh::PeriodicMeshWriter;
 use crate::cosim::master::{
     self, ClosedLoopTrace, ControllerLink, InProcessController, LinkInputs, MasterOptions,
 };
+use crate::report::mesh::PeriodicMeshWriter;
 
 /// docs/model.md §4.3 / paper text: 5 % extensor co-contraction in 26–34.
 pub const EXTENSOR_COCONTRACTION: f64 = 0.05;

@@ -106,6 +106,7 @@ pub struct DeformableArmParams {
 impl Default for DeformableArmParams {
     fn default() -> Self {
         let hand_length = 0.086_645_6;
+        let flesh = OgdenProny::viva_plus_flesh();
         DeformableArmParams {
             slices_per_bone: 10,
             ulna_proximal_patch_length: 0.045,
@@ -116,18 +117,10 @@ impl Default for DeformableArmParams {
             cortical_young: 12.5e9,
             cortical_poisson: 0.3,
             slice_added_inertia: 1e-5,
-            tissue_density: 1100.0,
-            tissue_ogden: vec![OgdenTerm {
-                mu: 35.0,
-                alpha: 20.0,
-            }],
-            tissue_poisson: 0.49998,
-            tissue_prony: [(800.0, 6.0), (1800.0, 50.0), (2200.0, 600.0)]
-                .map(|(shear_modulus, decay)| PronyTerm {
-                    shear_modulus,
-                    decay,
-                })
-                .to_vec(),
+            tissue_density: flesh.density,
+            tissue_ogden: flesh.ogden,
+            tissue_poisson: flesh.poisson,
+            tissue_prony: flesh.prony,
             elbow_circumference: 0.265121,
             wrist_circumference: 0.182766,
             elbow_aspect_ratio: 0.8,

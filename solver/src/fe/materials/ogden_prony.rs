@@ -92,6 +92,27 @@ pub struct OgdenResponse {
 }
 
 impl OgdenProny {
+    /// VIVA+'s flesh (open HBM, after Naseri et al. 2018), the arm's soft tissue:
+    /// one Ogden term μ₁ = 35 Pa, α₁ = 20 (G₀ = 350 Pa), ν = 0.49998 (K = 8.75 MPa),
+    /// Prony shear moduli 0.8 / 1.8 / 2.2 kPa decaying at 6 / 50 / 600 s⁻¹,
+    /// ρ = 1100 kg/m³.
+    pub fn viva_plus_flesh() -> OgdenProny {
+        OgdenProny {
+            density: 1100.0,
+            ogden: vec![OgdenTerm {
+                mu: 35.0,
+                alpha: 20.0,
+            }],
+            poisson: 0.49998,
+            prony: [(800.0, 6.0), (1800.0, 50.0), (2200.0, 600.0)]
+                .map(|(shear_modulus, decay)| PronyTerm {
+                    shear_modulus,
+                    decay,
+                })
+                .to_vec(),
+        }
+    }
+
     /// Checks every field; the message names the first bad one.
     pub fn validate(&self) -> Result<(), MaterialError> {
         let finite = |field: &'static str, value: f64| {
@@ -340,20 +361,7 @@ mod tests {
     /// VIVA+'s flesh (Naseri et al. 2018): μ₁ = 35 Pa, α₁ = 20, ν = 0.49998, Prony
     /// shear moduli 0.8 / 1.8 / 2.2 kPa with decay 6 / 50 / 600 s⁻¹, ρ = 1100 kg/m³.
     fn flesh() -> OgdenProny {
-        OgdenProny {
-            density: 1100.0,
-            ogden: vec![OgdenTerm {
-                mu: 35.0,
-                alpha: 20.0,
-            }],
-            poisson: 0.49998,
-            prony: [(800.0, 6.0), (1800.0, 50.0), (2200.0, 600.0)]
-                .map(|(g, b)| PronyTerm {
-                    shear_modulus: g,
-                    decay: b,
-                })
-                .to_vec(),
-        }
+        OgdenProny::viva_plus_flesh()
     }
 
     fn elastic_only() -> OgdenProny {
