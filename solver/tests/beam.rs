@@ -509,40 +509,6 @@ fn free_pair_keeps_its_energy_and_momenta() {
     assert!(ratio > 3.5, "{drifts:?}");
 }
 
-/// The 12×12 space-frame Euler–Bernoulli stiffness along x (DOFs u, v, w, θx, θy, θz
-/// at a, then at b; Przemieniecki, *Theory of Matrix Structural Analysis*, eq. 5.115)
-/// for a section with I_y = I_z = I.
-fn textbook_stiffness(l: f64) -> DMatrix<f64> {
-    let mut k = DMatrix::zeros(12, 12);
-    let g = YOUNG / (2.0 * (1.0 + POISSON));
-    let (ea, gj) = (YOUNG * area() / l, g * 2.0 * second_moment() / l);
-    let mut set = |i: usize, j: usize, v: f64| {
-        k[(i, j)] = v;
-        k[(j, i)] = v;
-    };
-    set(0, 0, ea);
-    set(6, 6, ea);
-    set(0, 6, -ea);
-    set(3, 3, gj);
-    set(9, 9, gj);
-    set(3, 9, -gj);
-    for (v, th, sign) in [(1, 5, 1.0), (2, 4, -1.0)] {
-        let (a, b) = (12.0 * ei() / l.powi(3), sign * 6.0 * ei() / l.powi(2));
-        let (c, d) = (4.0 * ei() / l, 2.0 * ei() / l);
-        set(v, v, a);
-        set(v + 6, v + 6, a);
-        set(v, v + 6, -a);
-        set(v, th, b);
-        set(v, th + 6, b);
-        set(v + 6, th, -b);
-        set(v + 6, th + 6, -b);
-        set(th, th, c);
-        set(th + 6, th + 6, c);
-        set(th, th + 6, d);
-    }
-    k
-}
-
 #[test]
 fn stable_step_bound_is_below_the_exact_limit_and_runs_are_stable() {
     // The free pair at rest: the exact highest frequency from the eigenvalues of
@@ -559,7 +525,9 @@ fn stable_step_bound_is_below_the_exact_limit_and_runs_are_stable() {
     let mut sim = Simulation::new(&model).unwrap();
     let (dt, limiting) = sim.stable_dt().unwrap();
     assert_eq!(limiting, Some("elements[0] (beam)"));
-    let k = textbook_stiffness(0.03);
+    // the section's small-motion stiffness (Przemieniecki), itself checked against the
+    // element's own finite-difference tangent in `fe::elements::beam`'s tests
+    let k = tube().section().linear_stiffness(0.03);
     let offsets = [V3::new(0.01, 0.0, 0.0), V3::new(0.04 - h, 0.0, 0.0)];
     let mut t = DMatrix::<f64>::zeros(12, 12);
     for (e, r) in offsets.iter().enumerate() {

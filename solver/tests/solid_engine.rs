@@ -8,6 +8,9 @@
 //! * large rotation: a block turned 60° by a prescribed rotation stays unstrained;
 //! * the energy balance of every run.
 
+mod ramps;
+
+use ramps::smooth_ramp;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
@@ -101,21 +104,6 @@ fn face_loads(
         }
     }
     loads
-}
-
-/// (1 − cos)/2 ramp from 0 at t = 0 to 1 at `t_ramp`, sampled as a table,
-/// optionally dropping back to 0 at `t_release`.
-fn smooth_ramp(t_ramp: f64, t_release: Option<f64>) -> Curve {
-    let n = 64;
-    let mut points: Vec<[f64; 2]> = (0..=n)
-        .map(|i| i as f64 / n as f64)
-        .map(|s| [s * t_ramp, 0.5 * (1.0 - (PI * s).cos())])
-        .collect();
-    if let Some(t) = t_release {
-        points.push([t, 1.0]);
-        points.push([t * (1.0 + 1e-9), 0.0]);
-    }
-    Curve::table(points)
 }
 
 /// Times where `series` crosses `level` (linear interpolation between samples).

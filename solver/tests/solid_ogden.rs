@@ -2,8 +2,10 @@
 //! (docs/solid-element.md §5.2): one 10 mm cube of soft tissue, models built in code
 //! or from JSON and run by `Simulation`, each result against an independent value.
 
+mod ramps;
+
+use ramps::smooth_ramp;
 use std::collections::BTreeMap;
-use std::f64::consts::PI;
 
 use nalgebra::Vector3;
 use solver::fe::curve::Curve;
@@ -68,21 +70,6 @@ fn pull_faces(model: &mut Model, force: f64, curve: &Curve) {
             curve: Some(curve.clone()),
         });
     }
-}
-
-/// (1 − cos)/2 from 0 at t = 0 to 1 at `t_ramp` (a table), then held, or dropped
-/// to 0 just after `t_release`.
-fn smooth_ramp(t_ramp: f64, t_release: Option<f64>) -> Curve {
-    let n = 64;
-    let mut points: Vec<[f64; 2]> = (0..=n)
-        .map(|i| i as f64 / n as f64)
-        .map(|s| [s * t_ramp, 0.5 * (1.0 - (PI * s).cos())])
-        .collect();
-    if let Some(t) = t_release {
-        points.push([t, 1.0]);
-        points.push([t * (1.0 + 1e-9), 0.0]);
-    }
-    Curve::table(points)
 }
 
 /// Axial stretch (z) and lateral stretch (mean of x and y) of the single element.

@@ -241,8 +241,7 @@ impl FeArm {
     /// [`DeformableLowerArm::mass_properties`] and `arm.json` predict. The rig's
     /// handle is not part of the arm.
     pub fn lower_arm_mass_properties(&self, sim: &Simulation) -> MassProperties {
-        let (c, _) = (self.axis_point, self.axis);
-        let mut sum = MassSum::new(c);
+        let mut sum = MassSum::new(self.axis_point);
         let mut slaved = vec![false; sim.model().nodes.len()];
         for (b, body) in sim.bodies().iter().enumerate() {
             for &k in &body.nodes {

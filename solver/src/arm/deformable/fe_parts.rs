@@ -192,7 +192,7 @@ pub fn fe_parts(
     let beam_elements = tissue_elements.end..first_element + elements.len();
 
     let joints = radioulnar_joints(lower, &slice_body, place);
-    let mass_properties = placed_mass_properties(lower, placement, with_hand_mass, &bodies);
+    let mass_properties = placed_mass_properties(lower, placement, &bodies);
     FeParts {
         nodes,
         elements,
@@ -260,7 +260,6 @@ fn radioulnar_joints(
 fn placed_mass_properties(
     lower: &DeformableArm,
     placement: &Placement,
-    _with_hand_mass: bool,
     bodies: &[RigidBody],
 ) -> MassProperties {
     let place = placement.point;

@@ -23,7 +23,7 @@
 //! torsion through the mean triad is dropped, as in the usual simplified
 //! co-rotational beams; it is second order in the deformational rotations.
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
 
 type V3 = Vector3<f64>;
 
@@ -40,6 +40,45 @@ pub struct BeamSection {
 }
 
 impl BeamSection {
+    /// The 12×12 stiffness of a space-frame Euler–Bernoulli element in its local axes
+    /// (x along the beam; DOF order u, v, w, θx, θy, θz at a, then at b), as in
+    /// Przemieniecki, *Theory of Matrix Structural Analysis*, eq. 5.115: what the
+    /// co-rotational element reduces to for small motions (its unit test checks that),
+    /// the reference the beam tests compare frequencies and step bounds with.
+    pub fn linear_stiffness(&self, l: f64) -> DMatrix<f64> {
+        let s = self;
+        let mut k = DMatrix::zeros(12, 12);
+        let (ea, gj) = (s.young * s.area / l, s.shear_modulus * s.torsion / l);
+        let (ez, ey) = (s.young * s.i3, s.young * s.i2);
+        let mut set = |i: usize, j: usize, v: f64| {
+            k[(i, j)] = v;
+            k[(j, i)] = v;
+        };
+        set(0, 0, ea);
+        set(6, 6, ea);
+        set(0, 6, -ea);
+        set(3, 3, gj);
+        set(9, 9, gj);
+        set(3, 9, -gj);
+        // Bending in the x–y plane (v, θz) with EI_z, and in the x–z plane (w, θy) with
+        // EI_y, where the sign of the displacement–rotation coupling flips.
+        for (ei, v, th, sign) in [(ez, 1, 5, 1.0), (ey, 2, 4, -1.0)] {
+            let (a, b) = (12.0 * ei / l.powi(3), sign * 6.0 * ei / l.powi(2));
+            let (c, d) = (4.0 * ei / l, 2.0 * ei / l);
+            set(v, v, a);
+            set(v + 6, v + 6, a);
+            set(v, v + 6, -a);
+            set(v, th, b);
+            set(v, th + 6, b);
+            set(v + 6, th, -b);
+            set(v + 6, th + 6, -b);
+            set(th, th, c);
+            set(th + 6, th + 6, c);
+            set(th, th + 6, d);
+        }
+        k
+    }
+
     /// A circular tube of outer diameter `outer` and wall `wall` [m] of an isotropic
     /// material (E, ν): A = π/4 (D² − d²), I = π/64 (D⁴ − d⁴), J = 2I.
     pub fn tube(outer: f64, wall: f64, young: f64, poisson: f64) -> BeamSection {
@@ -191,7 +230,7 @@ fn rotation_vector(r: &Matrix3<f64>) -> V3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{DMatrix, Unit};
+    use nalgebra::Unit;
 
     /// Cortical bone of the ulna's mid-shaft: a 13 mm tube with a 2.5 mm wall,
     /// E = 12.5 GPa, ν = 0.3 (VIVA+'s cortical bone).
@@ -288,42 +327,6 @@ mod tests {
         assert!(moment.norm() < 1e-9 * scale, "{moment}");
     }
 
-    /// The 12×12 stiffness of a space-frame Euler–Bernoulli element in its local axes
-    /// (x along the beam; DOF order u, v, w, θx, θy, θz at a, then at b), as in
-    /// Przemieniecki, *Theory of Matrix Structural Analysis*, eq. 5.115.
-    fn textbook_stiffness(s: &BeamSection, l: f64) -> DMatrix<f64> {
-        let mut k = DMatrix::zeros(12, 12);
-        let (ea, gj) = (s.young * s.area / l, s.shear_modulus * s.torsion / l);
-        let (ez, ey) = (s.young * s.i3, s.young * s.i2);
-        let mut set = |i: usize, j: usize, v: f64| {
-            k[(i, j)] = v;
-            k[(j, i)] = v;
-        };
-        set(0, 0, ea);
-        set(6, 6, ea);
-        set(0, 6, -ea);
-        set(3, 3, gj);
-        set(9, 9, gj);
-        set(3, 9, -gj);
-        // Bending in the x–y plane (v, θz) with EI_z, and in the x–z plane (w, θy) with
-        // EI_y, where the sign of the displacement–rotation coupling flips.
-        for (ei, v, th, sign) in [(ez, 1, 5, 1.0), (ey, 2, 4, -1.0)] {
-            let (a, b) = (12.0 * ei / l.powi(3), sign * 6.0 * ei / l.powi(2));
-            let (c, d) = (4.0 * ei / l, 2.0 * ei / l);
-            set(v, v, a);
-            set(v + 6, v + 6, a);
-            set(v, v + 6, -a);
-            set(v, th, b);
-            set(v, th + 6, b);
-            set(v + 6, th, -b);
-            set(v + 6, th + 6, -b);
-            set(th, th, c);
-            set(th + 6, th + 6, c);
-            set(th, th + 6, d);
-        }
-        k
-    }
-
     #[test]
     fn small_deformations_have_the_textbook_stiffness() {
         // The tangent stiffness at rest, by central differences of the element's
@@ -359,7 +362,7 @@ mod tests {
             }
             out
         };
-        let expected = textbook_stiffness(&section, b.length);
+        let expected = section.linear_stiffness(b.length);
         for j in 0..12 {
             // Translations by 1e-9 m, rotations by 1e-7 rad: both far inside the linear
             // range, and large enough against round-off.
