@@ -226,10 +226,12 @@ fn ogden_element(c: &mut Criterion) {
     let moduli = mat.element_moduli();
     let hg = HourglassControl::default();
     let dt = 1e-4;
+    // The step's Prony factors, computed once per step by the element loop.
+    let factors = mat.step_factors(dt);
     // A committed state with Maxwell stresses in it (a few steps of the same motion).
     let mut committed = mat.initial_state();
     for _ in 0..5 {
-        let mut law = OgdenPronyStep::new(&mat, moduli, dt, &mut committed);
+        let mut law = OgdenPronyStep::new(&mat, moduli, &factors, &mut committed);
         hex.compute_with(&x, &v, &mut law, &hg).expect("valid");
     }
     let mut trial = committed.clone();
@@ -242,7 +244,7 @@ fn ogden_element(c: &mut Criterion) {
     group.bench_function("ogden_hex8_compute", |b| {
         b.iter(|| {
             trial.clone_from(black_box(&committed));
-            let mut law = OgdenPronyStep::new(&mat, moduli, black_box(dt), &mut trial);
+            let mut law = OgdenPronyStep::new(&mat, moduli, black_box(&factors), &mut trial);
             let r = hex
                 .compute_with(black_box(&x), black_box(&v), &mut law, black_box(&hg))
                 .expect("valid");

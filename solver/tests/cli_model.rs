@@ -242,8 +242,8 @@ fn arm_option_loads_another_file_and_names_file_and_field_on_error() {
 #[test]
 fn model_describes_the_deformable_lower_arm_and_its_mesh() {
     // The deformable forearm's keys. Independent values: the mesh counts follow from
-    // the generator's defaults (8 × 8 cells across, 28 layers, 10 slices per bone:
-    // 9·9·29 nodes, 8·8·28 hexahedra, 2·9 beams); mass and inertia are the rigid
+    // the generator's defaults (8 × 8 cells across, 28 layers, 5 slices per bone:
+    // 9·9·29 nodes, 8·8·28 hexahedra, 2·4 beams); mass and inertia are the rigid
     // arm's within the 2 % the calibration aims for (paper: 324 / 760 kg cm²).
     let o = armsim(&["model", "--lower-arm", "deformable"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -251,10 +251,14 @@ fn model_describes_the_deformable_lower_arm_and_its_mesh() {
     let mesh = &m["mesh"];
     assert_eq!(mesh["nodes"], 9 * 9 * 29);
     assert_eq!(mesh["solid_elements"], 8 * 8 * 28);
-    assert_eq!(mesh["beam_elements"], 18);
-    assert_eq!(mesh["rigid_slices"], 20);
-    // the 12 muscles and the 18 beams are the other elements
-    assert_eq!(mesh["other_elements"], 12 + 18);
+    assert_eq!(mesh["beam_elements"], 8);
+    assert_eq!(mesh["rigid_slices"], 10);
+    // the 12 muscles and the 8 beams are the other elements
+    assert_eq!(mesh["other_elements"], 12 + 8);
+    // Regression check of the slice length chosen for it: the flesh, not a beam,
+    // sets the step.
+    let limiting = mesh["stable_dt_limited_by"].as_str().unwrap();
+    assert!(limiting.contains("hex8"), "{limiting}");
     assert_eq!(mesh["added_mass_kg"], 0.0);
     assert!(mesh["stable_dt_s"].as_f64().unwrap() > 1e-6);
     assert!(mesh["min_scaled_jacobian"].as_f64().unwrap() > 0.0);

@@ -158,10 +158,11 @@ fn the_elbow_turns_the_proximal_ulna_patch_and_muscles_insert_on_their_bones() {
 
 #[test]
 fn added_rotary_inertia_sets_the_step_and_is_counted() {
-    // Without the slices' added rotary inertia a muscle pulling off a light slice's
-    // axis sets a step of about 1.5 µs; with the default 1e-5 kg m² the step is
-    // several times longer, and the added inertia is part of the inertia the
-    // regression test above checks.
+    // Without the slices' added rotary inertia a slice's rotation (a muscle pulling
+    // off its axis, a beam bending) sets the step, below what the flesh allows; with
+    // the default 1e-5 kg m² those bounds rise above the flesh's and a hexahedron
+    // sets it. The added inertia is part of the inertia the regression test above
+    // checks.
     let arm = ArmModel::bundled().unwrap();
     let dt = |added: f64| {
         let fe = fe_model::build(
@@ -177,13 +178,17 @@ fn added_rotary_inertia_sets_the_step_and_is_counted() {
             },
         )
         .unwrap();
-        Simulation::new(&fe.model).unwrap().stable_dt().unwrap().0
+        let mut sim = Simulation::new(&fe.model).unwrap();
+        let (dt, limiting) = sim.stable_dt().unwrap();
+        (dt, limiting.unwrap_or_default().to_string())
     };
     let (bare, scaled) = (
         dt(0.0),
         dt(DeformableArmParams::default().slice_added_inertia),
     );
-    assert!(scaled > 3.0 * bare, "{bare} → {scaled}");
+    assert!(scaled.0 > 1.2 * bare.0, "{bare:?} → {scaled:?}");
+    assert!(!bare.1.contains("hex8"), "{bare:?}");
+    assert!(scaled.1.contains("hex8"), "{scaled:?}");
 }
 
 #[test]

@@ -478,10 +478,22 @@ mod tests {
             }
             let line = Centreline::new(g);
             assert!(slices[slices.len() - 1].arc_end <= line.length() + 1e-12);
+            // The shaft slices split the modelled length evenly (after the ulna's
+            // proximal patch): by hand, (L − patch)/(n − 1) for the ulna, L/n for the
+            // radius; a slice's chord is within 2 % of its arc (the centrelines are
+            // nearly straight over a slice).
+            let modelled = slices[slices.len() - 1].arc_end;
+            let expected = match bone {
+                Bone::Ulna => {
+                    (modelled - p.ulna_proximal_patch_length) / (p.slices_per_bone - 1) as f64
+                }
+                Bone::Radius => modelled / p.slices_per_bone as f64,
+            };
             for s in &slices[1..slices.len() - 1] {
+                assert!((s.arc_end - s.arc_start - expected).abs() < 1e-12);
                 assert!(
-                    (0.018..0.030).contains(&s.length),
-                    "{} slice {}: {} m",
+                    (s.length / expected - 1.0).abs() < 0.02,
+                    "{} slice {}: {} m against {expected} m",
                     bone.name(),
                     s.index_in_bone,
                     s.length

@@ -711,8 +711,12 @@ mod tests {
         // Regression values (the n × n grid's corner cells limit the scaled Jacobian,
         // tissue.rs): they must not get worse unnoticed.
         assert!(q.min_scaled_jacobian > 0.2, "{}", q.min_scaled_jacobian);
-        assert!(q.max_aspect_ratio < 3.5, "{}", q.max_aspect_ratio);
-        assert!(q.smallest_edge > 0.003, "{}", q.smallest_edge);
+        // 3.58 with 5 slices per bone (3.4 with 10: the contours the ties move nodes
+        // onto follow the slices' mean radii)
+        assert!(q.max_aspect_ratio < 3.7, "{}", q.max_aspect_ratio);
+        // 2.9 mm with 5 slices (3.0 with 10), a node moved onto a bone contour; the
+        // element limiting the step is elsewhere (19.2 µs either way)
+        assert!(q.smallest_edge > 0.0025, "{}", q.smallest_edge);
         // dt ≈ h/c with the flesh's c ≈ 89 m/s (K = 8.75 MPa, ρ = 1100 kg/m³)
         assert!((q.wave_speed - 89.19).abs() < 0.05, "{}", q.wave_speed);
         assert!((q.time_step_estimate - q.smallest_length / q.wave_speed).abs() < 1e-15);
@@ -916,10 +920,16 @@ mod tests {
             }),
             "elbow_circumference"
         );
-        // a cortex thicker than a bone's radius (the thinnest slice is about 10 mm wide)
+        // a cortex thicker than a bone's radius: the thinnest slice's radius, plus 1 %
+        let (_, lower) = bundled();
+        let thinnest = lower
+            .slices
+            .iter()
+            .map(|s| s.outer_radius())
+            .fold(f64::INFINITY, f64::min);
         assert_eq!(
             name(DeformableArmParams {
-                cortex_thickness: 0.0052,
+                cortex_thickness: 1.01 * thinnest,
                 ..d()
             }),
             "cortex_thickness"
@@ -949,7 +959,8 @@ mod tests {
         );
         assert_eq!(
             name(DeformableArmParams {
-                layer_spacing: 0.04,
+                // longer than any slice (about 50 mm): a slice without a layer
+                layer_spacing: 0.08,
                 ..d()
             }),
             "layer_spacing"

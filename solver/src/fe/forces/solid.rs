@@ -25,7 +25,7 @@ use crate::fe::energy::Category;
 use crate::fe::error::SimError;
 use crate::fe::forces::{Forces, State};
 use crate::fe::materials::{
-    ElementModuli, NeoHookeanLaw, OgdenProny, OgdenPronyStep, ViscousState,
+    ElementModuli, NeoHookeanLaw, OgdenProny, OgdenPronyStep, PronyFactors, ViscousState,
 };
 use crate::fe::step::StableStep;
 
@@ -48,6 +48,10 @@ pub(crate) struct ViscousSolid {
     pub committed: ViscousState,
     /// The viscous state at the last evaluation (x_n), from `committed`.
     pub trial: ViscousState,
+    /// The Prony factors of the last step evaluated over: the step is the same for
+    /// every element and between most steps (sub-steps of a macro step are equal),
+    /// so they are recomputed only when it changes.
+    pub factors: PronyFactors,
 }
 
 impl SolidMaterial {
@@ -58,6 +62,7 @@ impl SolidMaterial {
             moduli: material.element_moduli(),
             committed: state.clone(),
             trial: state,
+            factors: material.step_factors(0.0),
             material,
         }))
     }
@@ -187,11 +192,15 @@ impl Solid {
                     moduli,
                     committed,
                     trial,
+                    factors,
                 } = viscous.as_mut();
                 // Same length: copies in place, no allocation.
                 trial.maxwell.clone_from(&committed.maxwell);
                 trial.dev_green = committed.dev_green;
-                let mut law = OgdenPronyStep::new(material, *moduli, dt, trial);
+                if factors.dt.to_bits() != dt.to_bits() {
+                    *factors = material.step_factors(dt);
+                }
+                let mut law = OgdenPronyStep::new(material, *moduli, factors, trial);
                 let r = self.hex.compute_with(x, v, &mut law, &self.hourglass)?;
                 Ok((r, law.dissipated() * self.hex.volume()))
             }

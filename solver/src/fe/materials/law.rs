@@ -11,7 +11,7 @@
 use nalgebra::Matrix3;
 
 use super::neo_hookean::{Lame, NeoHookean};
-use super::ogden_prony::{OgdenProny, ViscousState};
+use super::ogden_prony::{OgdenProny, PronyFactors, ViscousState};
 
 /// Density and the small-strain moduli of a material, as the element needs them.
 /// For a viscous law these are the *instantaneous* moduli (the stiffest response,
@@ -107,23 +107,24 @@ impl OgdenProny {
 pub struct OgdenPronyStep<'a> {
     material: &'a OgdenProny,
     moduli: ElementModuli,
-    dt: f64,
+    factors: &'a PronyFactors,
     state: &'a mut ViscousState,
     dissipated: f64,
 }
 
 impl<'a> OgdenPronyStep<'a> {
-    /// `moduli` = `material.element_moduli()` (precomputed by the caller).
+    /// `moduli` = `material.element_moduli()` and `factors` =
+    /// `material.step_factors(dt)` (both precomputed by the caller).
     pub fn new(
         material: &'a OgdenProny,
         moduli: ElementModuli,
-        dt: f64,
+        factors: &'a PronyFactors,
         state: &'a mut ViscousState,
     ) -> OgdenPronyStep<'a> {
         OgdenPronyStep {
             material,
             moduli,
-            dt,
+            factors,
             state,
             dissipated: 0.0,
         }
@@ -144,7 +145,7 @@ impl SolidLaw for OgdenPronyStep<'_> {
     fn stress(&mut self, f: &Matrix3<f64>, f_inv_t: &Matrix3<f64>, j: f64) -> (Matrix3<f64>, f64) {
         let r = self
             .material
-            .update_with(f, Some(f_inv_t), j, self.dt, self.state);
+            .update_with(f, Some(f_inv_t), j, self.factors, self.state);
         self.dissipated = r.dissipated_energy_density;
         (r.first_piola, r.stored_energy_density)
     }

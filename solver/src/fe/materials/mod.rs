@@ -12,4 +12,4 @@ pub mod sym_eigen3;
 
 pub use law::{ElementModuli, NeoHookeanLaw, OgdenPronyStep, SolidLaw};
 pub use neo_hookean::{Lame, MaterialError, NeoHookean};
-pub use ogden_prony::{OgdenProny, OgdenTerm, PronyTerm, ViscousState};
+pub use ogden_prony::{OgdenProny, OgdenTerm, PronyFactors, PronyTerm, ViscousState};

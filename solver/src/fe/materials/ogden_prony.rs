@@ -282,50 +282,56 @@ impl OgdenProny {
     /// stored energy. `dt = 0` leaves the Maxwell stresses as they are (an evaluation
     /// without time passing, e.g. at the start).
     pub fn update(&self, f: &Matrix3<f64>, dt: f64, state: &mut ViscousState) -> OgdenResponse {
-        self.update_with(f, None, f.determinant(), dt, state)
+        self.update_with(f, None, f.determinant(), &self.step_factors(dt), state)
     }
 
-    /// [`Self::update`] with J = det F and (if the caller has it) F⁻ᵀ given, as the
-    /// element has them: one eigen-decomposition for the stress and the energy.
+    /// The Prony terms' exponential factors over a step of length `dt` [s]: they
+    /// depend on the step only, so an element loop computes them once per step
+    /// rather than once per element.
+    pub fn step_factors(&self, dt: f64) -> PronyFactors {
+        PronyFactors {
+            dt,
+            terms: self.prony.iter().map(|p| PronyStep::new(p, dt)).collect(),
+        }
+    }
+
+    /// [`Self::update`] with J = det F, (if the caller has it) F⁻ᵀ and the step's
+    /// factors given, as the element has them: one eigen-decomposition for the
+    /// stress and the energy.
     pub(crate) fn update_with(
         &self,
         f: &Matrix3<f64>,
         f_inv_t: Option<&Matrix3<f64>>,
         j: f64,
-        dt: f64,
+        factors: &PronyFactors,
         state: &mut ViscousState,
     ) -> OgdenResponse {
+        debug_assert_eq!(factors.terms.len(), self.prony.len());
+        let dt = factors.dt;
         let (elastic, w) = self.elastic(f, f_inv_t, j);
         let dev_green = deviator(&(0.5 * (f.transpose() * f - Matrix3::identity())));
         let delta = dev_green - state.dev_green;
         let mut viscous = Matrix3::zeros();
         let mut stored = w;
         let mut dissipated = 0.0;
-        for (h, p) in state.maxwell.iter_mut().zip(&self.prony) {
+        for ((h, p), k) in state
+            .maxwell
+            .iter_mut()
+            .zip(&self.prony)
+            .zip(&factors.terms)
+        {
             if dt > 0.0 {
-                let x = p.decay * dt;
-                let decay = (-x).exp();
-                // (1 − e^(−x))/x, written to stay accurate for small x.
-                let weight = if x > 1e-8 {
-                    -(-x).exp_m1() / x
-                } else {
-                    1.0 - 0.5 * x
-                };
                 let before = *h;
-                *h = *h * decay + delta * (2.0 * p.shear_modulus * weight);
+                *h = *h * k.decay + delta * (2.0 * p.shear_modulus * k.weight);
                 if p.shear_modulus > 0.0 {
                     // With ė = Δe/Δt constant, H(τ) = C + (H₀ − C) e^(−βτ), C = 2GΔe/x:
                     // ∫ H dτ = Δt [H₀ w + 2G Δe (1 − w)/x], w = (1 − e^(−x))/x, so the
                     // work on the term is Δe : [H₀ w + 2G Δe (1 − w)/x]; what it does not
                     // store, (|H₁|² − |H₀|²)/(4G), its dashpot dissipated
                     // (= ∫ β|H|²/(2G) dτ ≥ 0).
-                    let one_minus_w_over_x = if x > 1e-3 {
-                        (x + (-x).exp_m1()) / (x * x)
-                    } else {
-                        0.5 - x / 6.0 + x * x / 24.0 - x * x * x / 120.0
-                    };
                     let work = delta.dot(
-                        &(before * weight + delta * (2.0 * p.shear_modulus * one_minus_w_over_x)),
+                        &(before * k.weight
+                            + delta * (2.0 * p.shear_modulus * k.one_minus_w_over_x)),
                     );
                     let stored_change =
                         (h.norm_squared() - before.norm_squared()) / (4.0 * p.shear_modulus);
@@ -344,6 +350,44 @@ impl OgdenProny {
             first_piola: elastic + f * viscous,
             stored_energy_density: stored,
             dissipated_energy_density: dissipated,
+        }
+    }
+}
+
+/// The exponential factors of the Prony terms over one step ([`OgdenProny::step_factors`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PronyFactors {
+    /// The step [s] they are for.
+    pub dt: f64,
+    pub terms: Vec<PronyStep>,
+}
+
+/// One Prony term over a step Δt, with x = βΔt: the decay e^(−x), the weight
+/// w = (1 − e^(−x))/x of the strain increment (exact for a constant strain rate over
+/// the step) and (1 − w)/x, the share of the increment the dissipated work needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PronyStep {
+    pub decay: f64,
+    pub weight: f64,
+    pub one_minus_w_over_x: f64,
+}
+
+impl PronyStep {
+    fn new(p: &PronyTerm, dt: f64) -> PronyStep {
+        let x = p.decay * dt;
+        PronyStep {
+            decay: (-x).exp(),
+            // (1 − e^(−x))/x, written to stay accurate for small x.
+            weight: if x > 1e-8 {
+                -(-x).exp_m1() / x
+            } else {
+                1.0 - 0.5 * x
+            },
+            one_minus_w_over_x: if x > 1e-3 {
+                (x + (-x).exp_m1()) / (x * x)
+            } else {
+                0.5 - x / 6.0 + x * x / 24.0 - x * x * x / 120.0
+            },
         }
     }
 }
