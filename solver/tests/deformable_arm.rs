@@ -142,9 +142,10 @@ fn the_elbow_turns_the_proximal_ulna_patch_and_muscles_insert_on_their_bones() {
             assert_eq!(slice.kind, SliceKind::ProximalUlnaPatch, "{name}");
         }
         if name == "brachioradialis" {
-            // the base of the radial styloid: one of the two distal slices of ten
+            // the base of the radial styloid: the distal slice (the last fifth)
+            let slices = DeformableArmParams::default().slices_per_bone;
             assert!(
-                slice.index_in_bone >= 8,
+                slice.index_in_bone + 1 == slices,
                 "{name}: slice {}",
                 slice.index_in_bone
             );
@@ -159,12 +160,15 @@ fn the_elbow_turns_the_proximal_ulna_patch_and_muscles_insert_on_their_bones() {
 #[test]
 fn added_rotary_inertia_sets_the_step_and_is_counted() {
     // Without the slices' added rotary inertia a slice's rotation (a muscle pulling
-    // off its axis, a beam bending) sets the step, below what the flesh allows; with
-    // the default 1e-5 kg m² those bounds rise above the flesh's and a hexahedron
-    // sets it. The added inertia is part of the inertia the regression test above
-    // checks.
+    // off its axis, a beam bending, the elbow damper on the proximal patch: bound
+    // 2I/c) sets the step, well below what the flesh allows. The flesh's own bound is
+    // the step with a rotary inertia so large (1e-3 kg m² per slice) that no rotation
+    // limits it: a hexahedron then sets it. With the default 3e-5 kg m² the step is
+    // within 10 % of that, also with the hand mass and the closed loop's
+    // 2.6 N m s/rad elbow damper (simulation 33's arm). The added inertia is part of
+    // the inertia the regression test above checks.
     let arm = ArmModel::bundled().unwrap();
-    let dt = |added: f64| {
+    let dt = |added: f64, closed_loop: bool| {
         let fe = fe_model::build(
             &arm,
             &FeArmOptions {
@@ -174,6 +178,8 @@ fn added_rotary_inertia_sets_the_step_and_is_counted() {
                 })),
                 flexor_activation: 0.03,
                 extensor_activation: 0.05,
+                hand_mass: closed_loop,
+                elbow_damping: if closed_loop { 2.6 } else { 0.0 },
                 ..FeArmOptions::default()
             },
         )
@@ -182,13 +188,14 @@ fn added_rotary_inertia_sets_the_step_and_is_counted() {
         let (dt, limiting) = sim.stable_dt().unwrap();
         (dt, limiting.unwrap_or_default().to_string())
     };
-    let (bare, scaled) = (
-        dt(0.0),
-        dt(DeformableArmParams::default().slice_added_inertia),
-    );
-    assert!(scaled.0 > 1.2 * bare.0, "{bare:?} → {scaled:?}");
-    assert!(!bare.1.contains("hex8"), "{bare:?}");
-    assert!(scaled.1.contains("hex8"), "{scaled:?}");
+    let default = DeformableArmParams::default().slice_added_inertia;
+    for closed_loop in [false, true] {
+        let flesh = dt(1e-3, closed_loop);
+        assert!(flesh.1.contains("hex8"), "{flesh:?}");
+        let (bare, scaled) = (dt(0.0, closed_loop), dt(default, closed_loop));
+        assert!(bare.0 < 0.8 * flesh.0, "{bare:?} against {flesh:?}");
+        assert!(scaled.0 > 0.9 * flesh.0, "{scaled:?} against {flesh:?}");
+    }
 }
 
 #[test]

@@ -25,7 +25,7 @@
 use std::time::Instant;
 
 use crate::arm::fe_model::{FeArm, ELBOW_JOINT, EXTENSOR_MATERIAL, FLEXOR_MATERIAL};
-use crate::fe::{SimError, Simulation};
+use crate::fe::{SimError, Simulation, StepProfile};
 
 /// Inputs of the controller for one macro step [rad].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -146,6 +146,8 @@ pub struct MasterOptions {
     pub stop: f64,
     /// The reference angle r [rad] (the posture to hold).
     pub reference: f64,
+    /// Time the FE step's phases (`fe::StepProfile`, in the trace's `fe_profile`).
+    pub profile: bool,
 }
 
 /// The coupled histories, one sample at t = 0 and one after every macro step.
@@ -171,10 +173,14 @@ pub struct ClosedLoopTrace {
     pub rig_spring_force: Option<Vec<f64>>,
     pub macro_steps: u64,
     pub fe_steps: u64,
-    /// Wall time in FE advances, in controller calls, and in total [s].
+    /// Wall time in FE advances, in controller calls, in recording the trace and
+    /// showing the state to the observer (mesh files), and in total [s].
     pub fe_time_s: f64,
     pub controller_time_s: f64,
+    pub output_time_s: f64,
     pub wall_time_s: f64,
+    /// The FE step's phases, if `MasterOptions::profile`.
+    pub fe_profile: Option<StepProfile>,
 }
 
 /// Runs the closed loop from t = 0 to `opts.stop` (the last macro step is shorter
@@ -229,6 +235,9 @@ pub fn run_observed(
         }
     };
     let mut sim = Simulation::new(&fe.model).map_err(fe_err(0.0))?;
+    if opts.profile {
+        sim.enable_profile();
+    }
     let mut tr = ClosedLoopTrace {
         muscle_force: vec![Vec::new(); fe.muscle_elements.len()],
         rig_spring_force: fe.rig.as_ref().map(|_| Vec::new()),
@@ -260,9 +269,12 @@ pub fn run_observed(
         let f0 = Instant::now();
         sim.advance(t_next).map_err(fe_err(t))?;
         tr.fe_time_s += f0.elapsed().as_secs_f64();
+        let o0 = Instant::now();
         record(&mut tr, &mut sim, fe, t_next, &out).map_err(fe_err(t_next))?;
         observe(&mut sim).map_err(out_err(t_next))?;
+        tr.output_time_s += o0.elapsed().as_secs_f64();
     }
+    tr.fe_profile = sim.profile().cloned();
     tr.macro_steps = n;
     tr.fe_steps = sim.steps();
     tr.wall_time_s = started.elapsed().as_secs_f64();

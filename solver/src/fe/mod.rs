@@ -26,4 +26,4 @@ pub use forces::solid::SolidState;
 pub use forces::PointRef;
 pub use model::Model;
 pub use simulation::Simulation;
-pub use step::ENERGY_DRIFT_GRACE_STEPS;
+pub use step::{PhaseTime, StepProfile, ENERGY_DRIFT_GRACE_STEPS};

@@ -37,9 +37,10 @@ use crate::fe::model::{Material, Model};
 use crate::fe::output::{self, History};
 use crate::fe::rigid::Body;
 use crate::fe::step::checks::{check_energy, check_finite};
+use crate::fe::step::profile::Stopwatch;
 use crate::fe::step::time_step::choose_dt;
 use crate::fe::step::update::{update_positions, update_velocities};
-use crate::fe::step::StableStep;
+use crate::fe::step::{StableStep, StepProfile};
 
 type V3 = Vector3<f64>;
 
@@ -67,6 +68,8 @@ pub struct Simulation {
     scratch_gradients: Vec<V3>,
     scratch_joint_forces: Vec<JointForce>,
     scratch_joint_moments: Vec<(Option<usize>, V3, V3)>,
+    /// Where the time goes, if asked ([`Simulation::enable_profile`]).
+    profile: Option<Box<StepProfile>>,
 }
 
 impl Simulation {
@@ -109,6 +112,7 @@ impl Simulation {
             scratch_gradients: Vec::new(),
             scratch_joint_forces: Vec::new(),
             scratch_joint_moments: Vec::new(),
+            profile: None,
         };
         sim.ensure_forces()?;
         if sim.model.outputs.interval.is_some() {
@@ -139,6 +143,14 @@ impl Simulation {
     pub fn stable_dt(&mut self) -> Result<(f64, Option<&str>), SimError> {
         self.ensure_forces()?;
         Ok((self.stable.dt, self.stable.limiting.as_deref()))
+    }
+    /// Starts timing the phases of every step from now on (`fe::step::profile`).
+    pub fn enable_profile(&mut self) {
+        self.profile.get_or_insert_with(Box::default);
+    }
+    /// The phases' times since [`Self::enable_profile`] (`None` if it was not called).
+    pub fn profile(&self) -> Option<&StepProfile> {
+        self.profile.as_deref()
     }
     /// Mass added by mass scaling [kg].
     pub fn added_mass(&self) -> f64 {
@@ -367,6 +379,7 @@ impl Simulation {
     /// The phases of one step, ending at `limit` if the step reaches it.
     fn step_within(&mut self, limit: f64) -> Result<(), SimError> {
         self.ensure_forces()?;
+        let mut watch = Stopwatch::start(self.profile.is_some());
         let (dt, landed) = choose_dt(&self.model.control, self.stable.dt, self.time, limit)?;
         update_velocities(
             dt,
@@ -391,8 +404,14 @@ impl Simulation {
             &self.energy.current,
             self.model.control.energy_error_threshold,
         )?;
+        watch.lap(self.profile.as_mut().map(|p| &mut p.update), 1);
         if landed && self.next_output_time() == Some(limit) {
+            // The forces at the new state first (the next step needs them anyway), so
+            // that the output's time is the recording alone.
+            self.ensure_forces()?;
+            watch.restart();
             self.record()?;
+            watch.lap(self.profile.as_mut().map(|p| &mut p.output), 1);
         }
         Ok(())
     }
@@ -415,6 +434,7 @@ impl Simulation {
             bodies: &self.bodies,
         };
         let e = &mut self.elements;
+        let mut watch = Stopwatch::start(self.profile.is_some());
         // Solids with a viscous material evaluate Δt_{n−½} after their committed state.
         add_solid_forces(
             &mut e.solids,
@@ -423,6 +443,8 @@ impl Simulation {
             &mut self.forces,
             &mut self.stable,
         )?;
+        let p = &mut self.profile;
+        watch.lap(p.as_mut().map(|p| &mut p.solids), e.solids.len());
         add_muscle_forces(
             &mut e.muscles,
             &at,
@@ -431,13 +453,16 @@ impl Simulation {
             &mut self.scratch_points,
             &mut self.scratch_gradients,
         )?;
+        watch.lap(p.as_mut().map(|p| &mut p.muscles), e.muscles.len());
         add_discrete_forces(&mut e.discretes, &at, &mut self.forces, &mut self.stable)?;
+        watch.lap(p.as_mut().map(|p| &mut p.discretes), e.discretes.len());
         add_beam_forces(
             &mut e.beams,
             &self.bodies,
             &mut self.forces,
             &mut self.stable,
         );
+        watch.lap(p.as_mut().map(|p| &mut p.beams), e.beams.len());
         add_joint_forces(
             &mut self.joints,
             &self.bodies,
@@ -446,7 +471,12 @@ impl Simulation {
             &mut self.scratch_joint_forces,
             &mut self.scratch_joint_moments,
         );
+        watch.lap(p.as_mut().map(|p| &mut p.joints), self.joints.len());
         add_external_forces(&self.model.loads, &at, &mut self.forces);
+        watch.lap(p.as_mut().map(|p| &mut p.loads), self.model.loads.len());
+        if let Some(p) = p {
+            p.force_evaluations += 1;
+        }
         Ok(())
     }
 }

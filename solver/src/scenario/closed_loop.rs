@@ -268,6 +268,8 @@ pub struct ClosedLoopOptions {
     /// Mesh files of the deformable lower arm: the folder and the interval [s]
     /// (`report::mesh`; nothing is written for the rigid arm).
     pub mesh: Option<(std::path::PathBuf, f64)>,
+    /// Time the FE step's phases: the summary gets `fe_profile` (`armsim bench`).
+    pub profile: bool,
 }
 
 impl Default for ClosedLoopOptions {
@@ -281,6 +283,7 @@ impl Default for ClosedLoopOptions {
             elbow_damping: None,
             lower_arm: None,
             mesh: None,
+            profile: false,
         }
     }
 }
@@ -399,6 +402,7 @@ pub fn run_with(
             macro_step: opts.macro_step,
             stop,
             reference,
+            profile: opts.profile,
         },
         &mut |sim| match mesh.as_mut() {
             Some(w) => w.observe(sim).map_err(|e| e.to_string()),
@@ -568,6 +572,13 @@ fn summarize(
     m.insert("wall_time_s".into(), round(tr.wall_time_s, 4));
     m.insert("fe_time_s".into(), round(tr.fe_time_s, 4));
     m.insert("controller_time_s".into(), round(tr.controller_time_s, 4));
+    m.insert("output_time_s".into(), round(tr.output_time_s, 4));
+    if let Some(p) = &tr.fe_profile {
+        m.insert(
+            "fe_profile".into(),
+            serde_json::to_value(p).unwrap_or(Value::Null),
+        );
+    }
     m.insert(
         "real_time_factor".into(),
         round(stop / tr.wall_time_s.max(1e-12), 2),

@@ -78,6 +78,14 @@ pub enum LowerArm {
 }
 
 impl LowerArm {
+    /// `rigid` or `deformable` (as the CLI and scenario files spell it).
+    pub fn name(self) -> &'static str {
+        match self {
+            LowerArm::Rigid => "rigid",
+            LowerArm::Deformable => "deformable",
+        }
+    }
+
     /// The FE arm's lower arm for this choice (the deformable one with its default
     /// generator parameters).
     pub fn fe_model(self) -> crate::arm::fe_model::LowerArmModel {

@@ -18,8 +18,8 @@ pub struct DeformableArmParams {
     /// (the ulna's proximal patch 45 mm, its shaft slices 54 mm, the radius's 48 mm),
     /// each crossed by four or more tissue layers. The step scales with the slice
     /// length (a beam's axial stiffness over a slice's mass): at 10 slices the beams
-    /// set it at 8.9 µs, at 5 they allow 19.9 µs and the flesh (19.2 µs) sets it, so
-    /// the run takes half the steps. A bone as stiff as cortical bone barely bends
+    /// set it at 8.9 µs, at 5 they allow 20 µs or more and the flesh (18–19 µs) sets
+    /// it, so a run takes half the steps. A bone as stiff as cortical bone barely bends
     /// under the loads here; 4 beams per bone still give its first bending mode
     /// (docs/deformable-arm.md §4).
     pub slices_per_bone: usize,
@@ -47,12 +47,13 @@ pub struct DeformableArmParams {
     pub cortical_poisson: f64,
     /// Rotary inertia added to every bone slice about each axis [kg m²] (selective
     /// mass scaling of the slices' rotations, as explicit codes scale the rotary
-    /// inertia of beams): a slice is light in rotation (about 1e-6 kg m² at 25 mm,
-    /// a few 1e-6 at 50 mm), so the beams' bending and the muscles pulling off its
-    /// axis would set the step (14 µs at 5 slices, 1.5 µs at 10). 1e-5 kg m² per
-    /// slice (10 slices: 0.3 % of the lower arm's 0.0324 kg m² about the elbow) lets
-    /// it grow to the flesh's 19.2 µs. Counted in the lower arm's inertia and reported (`armsim
-    /// model`: `mesh.added_rotary_inertia_kgm2`).
+    /// inertia of beams): a slice is light in rotation (a few 1e-6 kg m² at 50 mm),
+    /// so the beams' bending, the muscles pulling off its axis and the elbow damper
+    /// on the proximal patch (bound 2I/c) would set the step (11 µs under the
+    /// closed loop's 2.6 N m s/rad). 3e-5 kg m² per slice (10 slices: 0.9 % of the
+    /// lower arm's 0.0324 kg m² about the elbow) brings those bounds to the flesh's
+    /// (18–19 µs). Counted in the lower arm's inertia, so in the calibration, and
+    /// reported (`armsim model`: `mesh.added_rotary_inertia_kgm2`).
     pub slice_added_inertia: f64,
     // ------------------------------------------------------------------ soft tissue
     /// Soft-tissue density [kg/m³]: 1100 (VIVA+'s flesh, after Naseri et al. 2018;
@@ -68,14 +69,14 @@ pub struct DeformableArmParams {
     pub tissue_prony: Vec<PronyTerm>,
     /// Circumference of the forearm at the elbow axis and proximal of it [m].
     /// CALIBRATED with the wrist circumference to the rigid lower arm's mass and
-    /// inertia about the elbow axis (`calibration.rs`): 0.2644 m. Literature: ANSUR II
+    /// inertia about the elbow axis (`calibration.rs`): 0.2659 m. Literature: ANSUR II
     /// (Gordon et al. 2014), men, forearm circumference (flexed) mean ≈ 0.300 m,
     /// SD ≈ 0.016 m (approximate), taken at the forearm's largest girth with the fist
     /// clenched, so an upper value for a relaxed forearm at the elbow; the calibrated
     /// value is about 2 SD below it.
     pub elbow_circumference: f64,
     /// Circumference at the wrist [m], reached linearly from the elbow at the wrist
-    /// plane. CALIBRATED: 0.1837 m. ANSUR II (Gordon et al. 2014), men, wrist
+    /// plane. CALIBRATED: 0.1817 m. ANSUR II (Gordon et al. 2014), men, wrist
     /// circumference mean ≈ 0.175 m, SD ≈ 0.009 m (approximate): about 1 SD above.
     pub wrist_circumference: f64,
     /// Antero-posterior depth over medio-lateral width of the cross-section at the
@@ -121,13 +122,13 @@ impl Default for DeformableArmParams {
             marrow_density: 1000.0,
             cortical_young: 12.5e9,
             cortical_poisson: 0.3,
-            slice_added_inertia: 1e-5,
+            slice_added_inertia: 3e-5,
             tissue_density: flesh.density,
             tissue_ogden: flesh.ogden,
             tissue_poisson: flesh.poisson,
             tissue_prony: flesh.prony,
-            elbow_circumference: 0.264378,
-            wrist_circumference: 0.183741,
+            elbow_circumference: 0.265877,
+            wrist_circumference: 0.181741,
             elbow_aspect_ratio: 0.8,
             wrist_aspect_ratio: 0.7,
             olecranon_cover: 0.005,

@@ -49,8 +49,9 @@ pub(crate) struct ViscousSolid {
     /// The viscous state at the last evaluation (x_n), from `committed`.
     pub trial: ViscousState,
     /// The Prony factors of the last step evaluated over: the step is the same for
-    /// every element and between most steps (sub-steps of a macro step are equal),
-    /// so they are recomputed only when it changes.
+    /// every element and between most steps (sub-steps of a macro step are equal
+    /// up to the last bits of (limit − t)/n), so they are recomputed only when it
+    /// changes by more than [`STEP_FACTOR_TOLERANCE`].
     pub factors: PronyFactors,
 }
 
@@ -104,6 +105,12 @@ pub(crate) struct NodalForces {
     pub dt: f64,
     pub dissipated: f64,
 }
+
+/// Relative change of the step below which a viscous solid keeps its Prony factors
+/// (and integrates its Maxwell stresses over the step they were made for): the
+/// equal sub-steps of one macro step differ by round-off, and a relative error of
+/// 1e-9 in Δt changes e^(−βΔt) by βΔt·1e-9 ≈ 1e-11 for the flesh's fastest term.
+const STEP_FACTOR_TOLERANCE: f64 = 1e-9;
 
 /// Below this many solids the element loop runs on the calling thread: the work
 /// per element (about a microsecond) does not pay for waking the thread pool.
@@ -194,10 +201,8 @@ impl Solid {
                     trial,
                     factors,
                 } = viscous.as_mut();
-                // Same length: copies in place, no allocation.
-                trial.maxwell.clone_from(&committed.maxwell);
-                trial.dev_green = committed.dev_green;
-                if factors.dt.to_bits() != dt.to_bits() {
+                trial.copy_from(committed);
+                if (factors.dt - dt).abs() > STEP_FACTOR_TOLERANCE * dt {
                     *factors = material.step_factors(dt);
                 }
                 let mut law = OgdenPronyStep::new(material, *moduli, factors, trial);

@@ -70,11 +70,27 @@ pub struct OgdenProny {
 }
 
 /// The viscous state of one integration point: the Maxwell stresses H_m (second
-/// Piola–Kirchhoff, reference frame) and the deviatoric Green strain they last saw.
+/// Piola–Kirchhoff, reference frame) and the deviatoric Green strain they last saw,
+/// plus the principal frame of b = F Fᵀ at the last evaluation.
+///
+/// The frame is only a starting guess: the next evaluation diagonalises b in it,
+/// where b is already diagonal up to one step's change, so the Jacobi iteration
+/// needs one or two sweeps instead of four to six from the identity. The stress
+/// does not depend on the guess beyond round-off.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ViscousState {
     pub maxwell: Vec<Matrix3<f64>>,
     pub dev_green: Matrix3<f64>,
+    pub principal_frame: Matrix3<f64>,
+}
+
+impl ViscousState {
+    /// Makes this state equal to `other` without allocating (same number of terms).
+    pub fn copy_from(&mut self, other: &ViscousState) {
+        self.maxwell.clone_from(&other.maxwell);
+        self.dev_green = other.dev_green;
+        self.principal_frame = other.principal_frame;
+    }
 }
 
 /// What one evaluation gives the element.
@@ -199,30 +215,34 @@ impl OgdenProny {
         ViscousState {
             maxwell: vec![Matrix3::zeros(); self.prony.len()],
             dev_green: Matrix3::zeros(),
+            principal_frame: Matrix3::identity(),
         }
     }
 
     /// Elastic strain energy W(F) per unit reference volume [J/m³]; NaN for J ≤ 0.
     pub fn strain_energy_density(&self, f: &Matrix3<f64>) -> f64 {
         let j = f.determinant();
-        self.principal_response(f, j).map_or(f64::NAN, |r| r.1)
+        self.principal_response(f, j, None)
+            .map_or(f64::NAN, |r| r.1)
     }
 
     /// Elastic first Piola–Kirchhoff stress P = τ F⁻ᵀ [Pa]; NaN for J ≤ 0.
     pub fn elastic_first_piola(&self, f: &Matrix3<f64>) -> Matrix3<f64> {
-        self.elastic(f, None, f.determinant()).0
+        self.elastic(f, None, f.determinant(), None).0
     }
 
     /// The elastic P and W at F from one eigen-decomposition of b = F Fᵀ; `f_inv_t`
-    /// is F⁻ᵀ if the caller has it. NaN for J ≤ 0, a non-finite or singular F.
+    /// is F⁻ᵀ if the caller has it, `frame` a guess of b's principal frame (updated
+    /// to the new one). NaN for J ≤ 0, a non-finite or singular F.
     fn elastic(
         &self,
         f: &Matrix3<f64>,
         f_inv_t: Option<&Matrix3<f64>>,
         j: f64,
+        frame: Option<&mut Matrix3<f64>>,
     ) -> (Matrix3<f64>, f64) {
         let nan = (Matrix3::from_element(f64::NAN), f64::NAN);
-        let Some((kirchhoff, w)) = self.principal_response(f, j) else {
+        let Some((kirchhoff, w)) = self.principal_response(f, j, frame) else {
             return nan;
         };
         let p = match f_inv_t {
@@ -244,12 +264,31 @@ impl OgdenProny {
     /// orthonormal basis of their eigenspace is the same tensor whichever basis
     /// (at rest b = I exactly, the decomposition returns Q = I, λ̄_i = 1 and τ = 0
     /// exactly).
-    fn principal_response(&self, f: &Matrix3<f64>, j: f64) -> Option<(Matrix3<f64>, f64)> {
+    ///
+    /// With a `frame` guess Q, b is diagonalised as Qᵀ b Q = V Λ Vᵀ, so b's frame is
+    /// N = Q V (re-orthonormalised, so that round-off does not accumulate over the
+    /// steps), which becomes the next guess.
+    fn principal_response(
+        &self,
+        f: &Matrix3<f64>,
+        j: f64,
+        frame: Option<&mut Matrix3<f64>>,
+    ) -> Option<(Matrix3<f64>, f64)> {
         if !(j > 0.0 && j.is_finite()) {
             return None;
         }
         let b = f * f.transpose();
-        let (eig, n) = sym_eigen3(&b);
+        let (eig, n) = match frame {
+            None => sym_eigen3(&b),
+            Some(q) => {
+                let (eig, v) = sym_eigen3(&(q.transpose() * b * *q));
+                let n = orthonormalized(&(*q * v));
+                if eig.iter().all(|e| e.is_finite()) {
+                    *q = n;
+                }
+                (eig, n)
+            }
+        };
         if !eig.iter().all(|e| e.is_finite()) {
             return None;
         }
@@ -308,7 +347,7 @@ impl OgdenProny {
     ) -> OgdenResponse {
         debug_assert_eq!(factors.terms.len(), self.prony.len());
         let dt = factors.dt;
-        let (elastic, w) = self.elastic(f, f_inv_t, j);
+        let (elastic, w) = self.elastic(f, f_inv_t, j, Some(&mut state.principal_frame));
         let dev_green = deviator(&(0.5 * (f.transpose() * f - Matrix3::identity())));
         let delta = dev_green - state.dev_green;
         let mut viscous = Matrix3::zeros();
@@ -390,6 +429,16 @@ impl PronyStep {
             },
         }
     }
+}
+
+/// The nearest right-handed orthonormal frame to `q` by Gram–Schmidt on its first
+/// two columns (q is orthonormal to round-off; this keeps it so).
+fn orthonormalized(q: &Matrix3<f64>) -> Matrix3<f64> {
+    let c0 = q.column(0).normalize();
+    let c1 = q.column(1);
+    let c1 = (c1 - c0 * c0.dot(&c1)).normalize();
+    let c2 = c0.cross(&c1);
+    Matrix3::from_columns(&[c0, c1, c2])
 }
 
 /// The deviator A − ⅓ tr(A) I.
@@ -523,6 +572,42 @@ mod tests {
                     "ε = {eps}: error {err} on {exact}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn a_warm_started_frame_gives_the_stress_of_a_cold_start() {
+        // Along a path of small steps (as in a run: F changes a little per step, with
+        // a stretch that passes through repeated values and a large rotation), the
+        // elastic stress from the frame kept in the state equals the one from a
+        // decomposition started at the identity, to round-off; the frame stays
+        // orthonormal over the 20 000 steps.
+        let m = two_terms();
+        let mut state = m.initial_state();
+        let none = m.step_factors(0.0);
+        let n = 20_000;
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let axis = nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, 0.5));
+            let r = Rotation3::from_axis_angle(&axis, 4.0 * t).into_inner();
+            // s₁ = s₂ at t = 0.5; all three equal at t = 0 and t = 1
+            let a = 0.05 * (std::f64::consts::PI * t).sin();
+            let s = Vector3::new(
+                1.0 + a * (2.0 * t - 1.0),
+                1.0 - a * (2.0 * t - 1.0),
+                1.0 + 0.3 * a,
+            );
+            let f = r * Matrix3::from_diagonal(&s);
+            let warm = m.update_with(&f, None, f.determinant(), &none, &mut state);
+            let cold = m.elastic_first_piola(&f);
+            let err = (warm.first_piola - cold).abs().max();
+            assert!(
+                err <= 1e-13 * cold.abs().max() + ogden_round_off(&m),
+                "step {k}: {err} on {cold}"
+            );
+            let q = state.principal_frame;
+            assert!((q.transpose() * q - Matrix3::identity()).abs().max() < 1e-14);
+            assert!((q.determinant() - 1.0).abs() < 1e-14);
         }
     }
 
