@@ -516,10 +516,17 @@ fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), String> {
         }
     };
     report::write_run_into(&dir, &r).map_err(|e| e.to_string())?;
-    match r.summary.get("id") {
-        Some(serde_json::Value::Null) => println!("scenario ({}): {}", r.load_case, headline(&r)),
-        _ => println!("simulation {} ({}): {}", r.id, r.load_case, headline(&r)),
+    let name = match r.summary.get("id") {
+        Some(serde_json::Value::Null) => format!("scenario ({})", r.load_case),
+        _ => format!("simulation {} ({})", r.id, r.load_case),
+    };
+    if let Some(why) = &r.stopped {
+        return Err(format!(
+            "{name} {why}; wrote the history up to there to {} (summary.json: \"complete\": false)",
+            dir.display()
+        ));
     }
+    println!("{name}: {}", headline(&r));
     println!(
         "wrote {} (timeseries.csv, summary.json, plot.png)",
         dir.display()
@@ -700,7 +707,17 @@ fn cmd_matrix(
                     });
                 match outcome {
                     Ok(r) => {
-                        bar.set_message(format!("sim {id} done"));
+                        if let Some(why) = &r.stopped {
+                            // Written (marked incomplete) and listed among the failures.
+                            let msg = format!("{why} (history up to there written)");
+                            bar.println(format!("armsim: simulation {id}: {msg}"));
+                            failures
+                                .lock()
+                                .unwrap_or_else(|e| e.into_inner())
+                                .push((id, msg));
+                        } else {
+                            bar.set_message(format!("sim {id} done"));
+                        }
                         results.lock().unwrap_or_else(|e| e.into_inner()).push(r);
                     }
                     Err(msg) => {

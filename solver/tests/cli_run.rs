@@ -69,6 +69,7 @@ fn run_writes_timeseries_summary_and_plot() {
     }
     // 0.8 s at the default 0.1 ms step.
     assert_eq!(s["steps"].as_u64(), Some(8000));
+    assert_eq!(s["complete"], Value::Bool(true));
     assert!(is_png(&dir.join("plot.png")));
     // No temporary files left behind.
     let tmp_left = std::fs::read_dir(&dir)
@@ -136,6 +137,70 @@ fn summary_keys_of_each_kind() {
         );
     }
     assert!(report.contains("flexion, D = 0 (not run)"), "{report}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn an_element_that_inverts_stops_the_run_and_keeps_the_history_so_far() {
+    // A 50 kN pulse on the hand of the deformable arm (3000 times the volunteer
+    // rig's 15 N) tears the flesh within a few milliseconds. The run must stop with
+    // exit code 1 and one line naming the element, its part and the time, and still
+    // write the three files: the history up to the last completed macro step, and a
+    // summary saying it is incomplete and why.
+    let d = tmp("inverted");
+    let scenario = d.join("tear.json");
+    std::fs::write(
+        &scenario,
+        r#"{"load_case": "an impossible pulse", "duration_s": 0.05, "load": "pulse",
+            "gains": {"kp": 23.7, "ki": 0, "kd": 5.3}, "lower_arm": "deformable",
+            "hand_mass": true, "pulse_peak_n": 50000.0, "pulse_duration_s": 0.01,
+            "pulse_start_s": 0.0}"#,
+    )
+    .unwrap();
+    let out = d.join("results");
+    let o = armsim(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--in-process",
+        "--mesh-every",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for part in [
+        "armsim:",
+        "element ",
+        "(part tissue)",
+        "inverted",
+        "t = ",
+        "complete",
+    ] {
+        assert!(err.contains(part), "{part:?} missing from {err}");
+    }
+    let dir = out.join("tear");
+    let s = summary(&dir);
+    assert_eq!(s["complete"], Value::Bool(false));
+    let stopped = s["stopped_at_s"].as_f64().unwrap();
+    assert!(stopped > 0.0 && stopped < 0.05, "{stopped}");
+    assert!(s["stopped_by"].as_str().unwrap().contains("inverted"));
+    // The history: t = 0 and every completed 1 ms macro step, all before the stop.
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let times: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|r| r.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(!times.is_empty());
+    assert_eq!(
+        times.len(),
+        (stopped / 1e-3).floor() as usize + 1,
+        "{times:?}"
+    );
+    assert!(*times.last().unwrap() <= stopped);
+    assert!(is_png(&dir.join("plot.png")));
     let _ = std::fs::remove_dir_all(&d);
 }
 

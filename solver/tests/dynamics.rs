@@ -432,6 +432,7 @@ fn inverted_solid_stops_with_the_element_named() {
         element,
         time,
         jacobian,
+        ..
     } = err
     else {
         panic!("{err}")

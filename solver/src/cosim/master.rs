@@ -181,6 +181,19 @@ pub struct ClosedLoopTrace {
     pub wall_time_s: f64,
     /// The FE step's phases, if `MasterOptions::profile`.
     pub fe_profile: Option<StepProfile>,
+    /// Why the run stopped before `MasterOptions::stop`, if it did: the FE model
+    /// failed while advancing (an inverted element, a non-finite state, the energy
+    /// balance). The history above runs up to the last macro step it completed.
+    pub stopped: Option<Stopped>,
+}
+
+/// An FE failure that ended a run early ([`ClosedLoopTrace::stopped`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stopped {
+    /// When it was detected [s] (the FE model's time).
+    pub time: f64,
+    /// The engine's message (it names the element, its part and the quantity).
+    pub message: String,
 }
 
 /// Runs the closed loop from t = 0 to `opts.stop` (the last macro step is shorter
@@ -267,15 +280,27 @@ pub fn run_observed(
         sim.set_group_activation(EXTENSOR_MATERIAL, out.extensor_activation)
             .map_err(fe_err(t))?;
         let f0 = Instant::now();
-        sim.advance(t_next).map_err(fe_err(t))?;
+        let advanced = sim.advance(t_next);
         tr.fe_time_s += f0.elapsed().as_secs_f64();
+        if let Err(e) = advanced {
+            // A numerical failure of the model, not of the coupling: keep what was
+            // computed (the caller writes it, marked incomplete) and say why.
+            tr.stopped = Some(Stopped {
+                time: sim.time(),
+                message: e.to_string(),
+            });
+            tr.macro_steps = k;
+            break;
+        }
         let o0 = Instant::now();
         record(&mut tr, &mut sim, fe, t_next, &out).map_err(fe_err(t_next))?;
         observe(&mut sim).map_err(out_err(t_next))?;
         tr.output_time_s += o0.elapsed().as_secs_f64();
     }
     tr.fe_profile = sim.profile().cloned();
-    tr.macro_steps = n;
+    if tr.stopped.is_none() {
+        tr.macro_steps = n;
+    }
     tr.fe_steps = sim.steps();
     tr.wall_time_s = started.elapsed().as_secs_f64();
     Ok(tr)

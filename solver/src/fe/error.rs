@@ -39,10 +39,15 @@ impl DeckError {
 pub enum SimError {
     #[error("invalid model: {0}")]
     Deck(#[from] DeckError),
-    #[error("t = {time:.6e} s: element {element}: inverted (J = {jacobian:.3e})")]
+    #[error(
+        "t = {time:.6e} s: element {element}{}: inverted (J = {jacobian:.3e})",
+        part.as_ref().map_or(String::new(), |p| format!(" (part {p})"))
+    )]
     InvertedElement {
         time: f64,
         element: usize,
+        /// The element's part, if the model names one.
+        part: Option<String>,
         jacobian: f64,
     },
     #[error("t = {time:.6e} s: element {element}: {reason}")]

@@ -411,7 +411,12 @@ pub fn run_with(
     )
     .map_err(|e| ScenarioError::Master { id, source: e })?;
     let summary = summarize(arm, s, opts, &params, &link.describe(), stop, &tr);
+    let stopped = tr
+        .stopped
+        .as_ref()
+        .map(|st| format!("stopped early: {}", st.message));
     Ok(RunResult {
+        stopped,
         id,
         load_case: s.load_case.clone(),
         // A Table 3 row keeps the paper's setup (reports show it beside the run's
@@ -510,6 +515,13 @@ fn summarize(
     m.insert("load_case".into(), json!(s.load_case));
     m.insert("load".into(), json!(s.load));
     m.insert("duration_s".into(), json!(stop));
+    // A run the FE model ended early (an inverted element, a non-finite state) keeps
+    // its history up to there; the figures below are over that part.
+    m.insert("complete".into(), json!(tr.stopped.is_none()));
+    if let Some(st) = &tr.stopped {
+        m.insert("stopped_at_s".into(), json!(st.time));
+        m.insert("stopped_by".into(), json!(st.message));
+    }
     m.insert("lower_arm".into(), json!(s.lower_arm));
     m.insert("elbow_joint".into(), json!(s.elbow_joint));
     m.insert("hand_mass".into(), json!(s.hand_mass));

@@ -183,6 +183,9 @@ pub struct RunResult {
     pub trace: Trace,
     /// Summary (JSON object, SI unless the key says otherwise).
     pub summary: Map<String, Value>,
+    /// Why the run stopped before its end, if it did (the trace and summary cover
+    /// the time up to there; the summary says `"complete": false`).
+    pub stopped: Option<String>,
 }
 
 pub(crate) fn round(x: f64, digits: i32) -> Value {
@@ -252,6 +255,8 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
     summary.insert("wall_time_s".into(), round(trace.wall_time_s, 4));
     summary.insert("dt_s".into(), json!(opts.dt));
     summary.insert("max_energy_drift".into(), json!(trace.max_energy_drift));
+    // An open-loop run that fails returns the error (there is no partial history).
+    summary.insert("complete".into(), json!(true));
     Ok(RunResult {
         id,
         load_case: sim.load_case.to_string(),
@@ -259,5 +264,6 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
         muscle_names: arm.muscles().iter().map(|m| m.name.clone()).collect(),
         trace,
         summary,
+        stopped: None,
     })
 }

@@ -34,10 +34,13 @@ impl Elements {
     ) -> Result<Slot, SimError> {
         Ok(match e {
             Element::Hex8 {
-                nodes, material, ..
+                nodes,
+                material,
+                part,
             } => {
-                self.solids
-                    .push(solid(i, nodes, material, model, x, tally)?);
+                let mut s = solid(i, nodes, material, model, x, tally)?;
+                s.part = part.clone();
+                self.solids.push(s);
                 Slot::Solid(self.solids.len() - 1)
             }
             Element::Muscle {

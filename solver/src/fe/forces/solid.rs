@@ -74,6 +74,8 @@ impl SolidMaterial {
 pub(crate) struct Solid {
     /// Index in the model's element list.
     pub element: usize,
+    /// The part it belongs to, if the model names one (for messages).
+    pub part: Option<String>,
     pub nodes: [usize; 8],
     pub hex: Hex8,
     pub material: SolidMaterial,
@@ -156,6 +158,7 @@ impl Solid {
     ) -> Solid {
         Solid {
             element,
+            part: None,
             nodes,
             hex,
             material,
@@ -240,6 +243,7 @@ pub(crate) fn add_solid_forces(
             Hex8Error::Inverted { jacobian } => SimError::InvertedElement {
                 time: at.time,
                 element,
+                part: solid.part.clone(),
                 jacobian,
             },
             ref other => SimError::Element {
