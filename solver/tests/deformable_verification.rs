@@ -733,10 +733,12 @@ fn the_ulna_alone_bends_and_rings_as_euler_bernoulli_says() {
     //   central-difference period error (ωΔt)²/24 ~ 1e-6 and the zero crossings'
     //   shift by the higher modes (a few % of the amplitude over ~10 periods): 5e-3;
     // * Rayleigh's quotient with the static deflection under the slices' own weight
-    //   (loads m_i along the load direction), ω² = Σ F·u / Σ m u²: an upper bound,
-    //   within ~1 % for a uniform cantilever; here the slices' rotary inertia, which
-    //   the weight shape leaves unloaded, adds to the shape error: 2 % allowed
-    //   (measured: 1.9 % above the eigenvalue).
+    //   (loads m_i along the load direction), ω² = Σ F·u / uᵀMu: an upper bound of
+    //   the first frequency (Rayleigh's theorem), checked as such with the engine's
+    //   5e-3. Not as an estimate: within ~1 % for a uniform cantilever, but here the
+    //   slices' rotary inertia (3e-5 kg m² added to each), which the weight shape
+    //   leaves unloaded, makes the shape worse (measured: 3.3 % above the
+    //   eigenvalue; 1.9 % with 1e-5 kg m² per slice).
     // The discretisation error of 4 lumped-mass beams against a continuous uniform
     // cantilever (1.8751²/(2π) √(EI/(μL⁴))) is computed for the same layout below and
     // printed: the expected error of the chain's frequency against the bone's.
@@ -948,8 +950,8 @@ fn the_ulna_alone_bends_and_rings_as_euler_bernoulli_says() {
         hz(omega_1)
     );
     assert!(
-        (f_engine / hz(omega_r) - 1.0).abs() <= 0.02,
-        "{f_engine} vs {}",
+        f_engine <= hz(omega_r) * (1.0 + 5e-3),
+        "{f_engine} above Rayleigh's bound {}",
         hz(omega_r)
     );
 }
