@@ -2,6 +2,9 @@
 //! of merit: [`run`] dispatches a Table 3 id to its kind — [`passive`] (1–4),
 //! [`isometric`] (5–13), [`isokinetic`] (14–25), [`closed_loop`] (26–34) — which
 //! share the open-loop driver [`prescribed`] and the trace analysis [`analysis`].
+//! [`oscillation`] drives a small sinusoidal turn about the elbow with the muscles
+//! off and fits the dynamic stiffness and damping of the lower arm and the passive
+//! muscles (not a Table 3 row; it reads the drive's reaction without I·θ̈, see there).
 //!
 //! The open-loop runs prescribe the lower arm's rotation about the elbow axis (the
 //! engine's `prescribed_rotation` motion), set the group activations once per 1 ms
@@ -24,6 +27,7 @@ pub mod analysis;
 pub mod closed_loop;
 mod isokinetic;
 mod isometric;
+pub mod oscillation;
 mod passive;
 mod prescribed;
 pub mod profile;
@@ -40,6 +44,7 @@ pub use analysis::{
 };
 pub use closed_loop::{ClosedLoopOptions, ClosedLoopScenario, ControllerChoice};
 pub use isometric::isometric_reference;
+pub use oscillation::{run_oscillation, OscillationOptions, OscillationRun};
 pub use prescribed::run_prescribed;
 pub use profile::{Profile, Schedule};
 pub use table3::{
@@ -94,6 +99,13 @@ pub enum ScenarioError {
     },
     #[error("run options: {0}")]
     Options(String),
+    /// A run that is not a Table 3 row (e.g. an oscillation), named by `what`.
+    #[error("{what}: {source}")]
+    Run {
+        what: String,
+        #[source]
+        source: SimError,
+    },
 }
 
 /// How to run.
