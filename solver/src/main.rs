@@ -598,9 +598,9 @@ fn cmd_bench(arm: &ArmModel, args: &BenchArgs) -> Result<(), String> {
         runs.sort_by(|a, b| a[0].total_cmp(&b[0]));
         let m = runs[runs.len() / 2];
         println!(
-            "| {name} | {:.4} | {:.1} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} % |",
+            "| {name} | {:.4} | {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} % |",
             m[0],
-            duration / m[0],
+            real_time_factor(duration / m[0]),
             m[3],
             m[4],
             m[1],
@@ -620,6 +620,18 @@ fn cmd_bench(arm: &ArmModel, args: &BenchArgs) -> Result<(), String> {
         .ok_or("the profiled run gave no fe_profile")?;
     print_step_split(&profile, rayon::current_num_threads());
     Ok(())
+}
+
+/// A real-time factor to three significant digits (the deformable arm runs at a few
+/// thousandths of real time, the rigid one at tens).
+fn real_time_factor(x: f64) -> String {
+    if x >= 100.0 {
+        format!("{x:.0}")
+    } else if x >= 1.0 {
+        format!("{x:.1}")
+    } else {
+        format!("{x:.3e}")
+    }
 }
 
 /// The FE step's split by phase and the cost per element cycle of each kind.
