@@ -1,7 +1,7 @@
 //! The elbow oscillation (`solver::scenario::oscillation`) against values computed
 //! without the FE engine or the crate's fit:
 //!
-//! * the muscle law of docs/model.md §3 written out (`law_force`, as in
+//! * the muscle law of docs/model.md §3 written out (`muscle_law::law_force`, shared with
 //!   `scenario_passive.rs`) with the arm's lengths and moment arms, the joint spring of
 //!   docs/model.md §6 and the rigid lower arm's inertia (`ArmModel::lower_arm_inertia`,
 //!   0.0324 kg m²), along the motion's closed form, projected on the fundamental by a
@@ -11,6 +11,9 @@
 //! * the elbow damper's coefficient;
 //! * the engine's energy account (the work the drive does per cycle).
 
+mod muscle_law;
+
+use muscle_law::law_force;
 use solver::arm::ArmModel;
 use solver::scenario::oscillation::{
     run_oscillation, stiffness_and_inertia, Oscillation, OscillationOptions, OscillationRun,
@@ -34,30 +37,6 @@ fn rigid(f: f64, elbow_damping: f64) -> OscillationRun {
     .unwrap()
 }
 
-/// docs/model.md §3's muscle force at activation a, length l, lengthening velocity V,
-/// with the parallel damping, clamped at ≥ 0 (as `scenario_passive.rs` writes it).
-fn law_force(arm: &ArmModel, i: usize, a: f64, l: f64, vel: f64) -> f64 {
-    let mu = &arm.muscles()[i];
-    let m = arm.material(mu.group);
-    let x = l / mu.l_opt_m;
-    let fl = (-((x - 1.0) / mu.c_sh).powi(2)).exp();
-    let v = vel / (m.v_max_lopt_per_s * mu.l_opt_m);
-    let fv = if v <= -1.0 {
-        0.0
-    } else if v <= 0.0 {
-        (1.0 + v) / (1.0 - v / m.c_short)
-    } else {
-        (1.0 + v * m.c_mvl / m.c_leng) / (1.0 + v / m.c_leng)
-    };
-    let pe = if x > 1.0 {
-        m.sigma_max / (m.c_pe.exp() - 1.0) * ((m.c_pe / m.pe_max * (x - 1.0)).exp() - 1.0)
-    } else {
-        0.0
-    };
-    let d = m.damping / mu.l_opt_m * vel;
-    ((a * fl * fv * m.sigma_max + pe + d) * mu.pcsa_m2).max(0.0)
-}
-
 /// The moment the drive needs to turn the rigid lower arm at t: I·θ̈ minus the
 /// muscles' moment Σ F·r, minus the joint spring's −0.6·(θ − 88°), plus the elbow
 /// damper's D·θ̇. Each muscle lengthens at dl/dθ·θ̇ (a central difference of the
@@ -68,7 +47,7 @@ fn reference_drive_moment(arm: &ArmModel, m: &Oscillation, damper: f64, t: f64) 
     let muscles: f64 = (0..arm.muscles().len())
         .map(|i| {
             let dl = (arm.muscle_length(i, th + h) - arm.muscle_length(i, th - h)) / (2.0 * h);
-            law_force(arm, i, 0.0, arm.muscle_length(i, th), dl * w) * arm.moment_arm(i, th)
+            law_force(arm, i, 0.0, arm.muscle_length(i, th), dl * w, true) * arm.moment_arm(i, th)
         })
         .sum();
     let spring = -0.6 * (th - 88f64.to_radians());

@@ -5,6 +5,9 @@
 //! arms (`ArmModel`), the revolute joint's spring of docs/model.md §6, and the
 //! prescribed motion's own closed form (`Profile`).
 
+mod muscle_law;
+
+use muscle_law::law_force;
 use solver::arm::ArmModel;
 use solver::scenario::{
     self, hysteresis_loop_area, quasi_static_curve, Profile, RunOptions, NO_ACTIVATION,
@@ -19,35 +22,6 @@ fn num(r: &scenario::RunResult, key: &str) -> f64 {
     r.summary[key]
         .as_f64()
         .unwrap_or_else(|| panic!("sim {}: {key} missing", r.id))
-}
-
-/// The law of docs/model.md §3, written out independently of the crate: the force of
-/// muscle i at activation a, length l, lengthening velocity V, without (`damping`
-/// false) or with the parallel damping, clamped at ≥ 0.
-fn law_force(arm: &ArmModel, i: usize, a: f64, l: f64, vel: f64, damping: bool) -> f64 {
-    let mu = &arm.muscles()[i];
-    let m = arm.material(mu.group);
-    let x = l / mu.l_opt_m;
-    let fl = (-((x - 1.0) / mu.c_sh).powi(2)).exp();
-    let v = vel / (m.v_max_lopt_per_s * mu.l_opt_m);
-    let fv = if v <= -1.0 {
-        0.0
-    } else if v <= 0.0 {
-        (1.0 + v) / (1.0 - v / m.c_short)
-    } else {
-        (1.0 + v * m.c_mvl / m.c_leng) / (1.0 + v / m.c_leng)
-    };
-    let pe = if x > 1.0 {
-        m.sigma_max / (m.c_pe.exp() - 1.0) * ((m.c_pe / m.pe_max * (x - 1.0)).exp() - 1.0)
-    } else {
-        0.0
-    };
-    let d = if damping {
-        m.damping / mu.l_opt_m * vel
-    } else {
-        0.0
-    };
-    ((a * fl * fv * m.sigma_max + pe + d) * mu.pcsa_m2).max(0.0)
 }
 
 /// The joint spring's moment on the lower arm (docs/model.md §6): −0.6 (θ − 88°)
