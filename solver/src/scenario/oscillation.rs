@@ -1,6 +1,6 @@
 //! A small prescribed elbow oscillation with the muscles off, and the dynamic
 //! stiffness it measures: what the lower arm (rigid or deformable) and the passive
-//! muscles resist a sinusoidal turn with (docs/deformable-arm.md §11.5, docs/armsim.md).
+//! muscles resist a sinusoidal turn with (docs/deformable-arm.md §11.6, docs/armsim.md).
 //!
 //! The lower arm is driven about the elbow axis through
 //!
