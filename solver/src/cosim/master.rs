@@ -199,7 +199,10 @@ pub struct Stopped {
 /// Runs the closed loop from t = 0 to `opts.stop` (the last macro step is shorter
 /// if the stop time is not a multiple of H). The FE model must have been built
 /// with the controller's initial activations (so t = 0 is consistent), and the
-/// controller must be initialized at t = 0.
+/// controller must be initialized at t = 0. If the FE model fails while advancing
+/// (an inverted element, a non-finite state), the run ends there and returns the
+/// history so far with [`ClosedLoopTrace::stopped`] set; set-up, coupling and
+/// controller failures are errors.
 pub fn run(
     fe: &FeArm,
     link: &mut dyn ControllerLink,
