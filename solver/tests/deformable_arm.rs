@@ -164,7 +164,8 @@ fn added_rotary_inertia_sets_the_step_and_is_counted() {
     // 2I/c) sets the step, well below what the flesh allows. The flesh's own bound is
     // the step with a rotary inertia so large (1e-3 kg m² per slice) that no rotation
     // limits it: a hexahedron then sets it. With the default 3e-5 kg m² the step is
-    // within 10 % of that, also with the hand mass and the closed loop's
+    // within 10 % of that (a regression check of the value chosen for it: 0.92 was
+    // measured with the hand mass and the damper), also with the hand mass and the closed loop's
     // 2.6 N m s/rad elbow damper (simulation 33's arm). The added inertia is part of
     // the inertia the regression test above checks.
     let arm = ArmModel::bundled().unwrap();

@@ -46,9 +46,10 @@ use serde_json::{json, Map, Value};
 use super::{round, LowerArm, ScenarioError, NO_ACTIVATION};
 use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, ELBOW_JOINT, LOWER_ARM_BODY};
 use crate::arm::ArmModel;
-use crate::fe::curve::{Curve, Extrapolation};
+use crate::fe::curve::Curve;
 use crate::fe::{SimError, Simulation};
 
+use super::prescribed::drive_table;
 use super::profile::{smoothstep, smoothstep_d1, smoothstep_d2};
 
 /// The prescribed motion θ0 + A·w(t)·sin(ωt), w ramping 0 → 1 over the first cycle.
@@ -408,10 +409,8 @@ pub fn run_oscillation(
         lower_arm: opts.lower_arm.fe_model(),
         ..FeArmOptions::default()
     };
-    // The engine drives the body from a table of θ(t); its angular velocity over a
-    // step is the table's secant, so breakpoints no farther apart than half a step
-    // keep the drive's acceleration smooth (as in the open-loop driver). The
-    // deformable arm's step is its own stable step, found on the model at rest.
+    // The drive's table needs the FE step (`prescribed::drive_table`): the
+    // deformable arm's is its own stable step, found on the model at rest.
     let step = match opts.lower_arm {
         LowerArm::Rigid => opts.dt,
         LowerArm::Deformable => {
@@ -426,20 +425,9 @@ pub fn run_oscillation(
             stable.min(opts.dt)
         }
     };
-    let table_dt = 0.5 * step;
-    let n_table = (duration / table_dt).ceil() as usize + 4;
-    let points: Vec<[f64; 2]> = (0..=n_table)
-        .map(|k| {
-            let t = k as f64 * table_dt;
-            [t, motion.angle(t)]
-        })
-        .collect();
     let fe = fe_model::build(
         arm,
-        &fe_opts(Curve::Table {
-            points,
-            extrapolation: Extrapolation::Constant,
-        }),
+        &fe_opts(drive_table(duration, step, |t| motion.angle(t))),
     )?;
     let started = Instant::now();
     let mut sim = Simulation::new(&fe.model).map_err(sim_err)?;

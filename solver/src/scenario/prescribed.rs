@@ -10,6 +10,24 @@ use crate::arm::ArmModel;
 use crate::fe::curve::{Curve, Extrapolation};
 use crate::fe::{SimError, Simulation};
 
+/// The drive's θ(t) as the engine takes it, a table over `duration` (and a little
+/// beyond) for an FE step of `step`. The engine's angular velocity over a step is the
+/// table's secant, so a table no coarser than the step keeps the drive's acceleration
+/// (and with it the reaction) smooth: breakpoints every half step.
+pub(crate) fn drive_table(duration: f64, step: f64, angle: impl Fn(f64) -> f64) -> Curve {
+    let table_dt = 0.5 * step;
+    let n_table = (duration / table_dt).ceil() as usize + 4;
+    Curve::Table {
+        points: (0..=n_table)
+            .map(|k| {
+                let t = k as f64 * table_dt;
+                [t, angle(t)]
+            })
+            .collect(),
+        extrapolation: Extrapolation::Constant,
+    }
+}
+
 /// Runs a prescribed-motion FE simulation of the arm: the lower arm follows
 /// `profile` for `duration` seconds, activations follow `schedule`.
 pub fn run_prescribed(
@@ -34,27 +52,12 @@ pub fn run_prescribed(
         )));
     }
     let sim_err = |source| ScenarioError::Sim { id, source };
-    // The engine drives the body from a table of θ(t). Its angular velocity over a
-    // step is the table's secant, so a table no coarser than the step keeps the
-    // drive's acceleration (and with it the reaction) smooth: breakpoints every
-    // half step.
-    let table_dt = 0.5 * opts.dt;
-    let n_table = (duration / table_dt).ceil() as usize + 2;
-    let points: Vec<[f64; 2]> = (0..=n_table)
-        .map(|k| {
-            let t = k as f64 * table_dt;
-            [t, profile.angle(t)]
-        })
-        .collect();
     let (a_f0, a_e0) = schedule.activations(0.0);
     let fe = fe_model::build(
         arm,
         &FeArmOptions {
             drive: ElbowDrive::Prescribed {
-                angle: Curve::Table {
-                    points,
-                    extrapolation: Extrapolation::Constant,
-                },
+                angle: drive_table(duration, opts.dt, |t| profile.angle(t)),
             },
             muscle_damping,
             flexor_activation: a_f0,
