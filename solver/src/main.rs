@@ -243,6 +243,7 @@ impl RunArgs {
                 lower_arm: self.lower_arm.map(LowerArmArg::table3),
                 mesh: None,
                 profile: false,
+                progress: false,
             },
             lower_arm: self.lower_arm.map(LowerArmArg::table3),
             ..RunOptions::default()
@@ -492,7 +493,8 @@ fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), String> {
         Ok(id) => {
             check_runnable(id)?;
             let dir = args.out.join(format!("sim{id}"));
-            let opts = args.options_into(&dir)?;
+            let mut opts = args.options_into(&dir)?;
+            opts.closed_loop.progress = true;
             let r = scenario::run(arm, id, &opts).map_err(|e| e.to_string())?;
             (r, dir)
         }
@@ -505,6 +507,7 @@ fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), String> {
             let dir = args.out.join(stem);
             let opts = args.options_into(&dir)?;
             let cl = ClosedLoopOptions {
+                progress: true,
                 stop: opts
                     .closed_loop
                     .stop

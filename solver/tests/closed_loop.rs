@@ -9,8 +9,18 @@ fn arm() -> ArmModel {
     ArmModel::bundled().expect("bundled arm")
 }
 
+/// Table 3 row `id` on the rigid lower arm: these tests are about the loop on the
+/// rigid arm (26 and 27 default to the deformable one, as in Table 3; it runs in
+/// `tests/deformable_arm.rs`).
+fn rigid(id: u32) -> ClosedLoopScenario {
+    ClosedLoopScenario {
+        lower_arm: LowerArm::Rigid,
+        ..ClosedLoopScenario::table3(id).expect("runnable")
+    }
+}
+
 fn run(id: u32, opts: &ClosedLoopOptions) -> RunResult {
-    let s = ClosedLoopScenario::table3(id).expect("runnable");
+    let s = rigid(id);
     closed_loop::run(&arm(), &s, opts).unwrap_or_else(|e| panic!("sim {id}: {e}"))
 }
 
@@ -250,7 +260,7 @@ fn macro_step_convergence_is_first_order_and_is_the_hold_of_the_activations() {
     // smooth it). And the convergence is first order: e(1 ms)/e(0.5 ms) ≈
     // (1 − 0.25)/(0.5 − 0.25) = 3.
     for (id, stop) in [(27, 0.6), (32, 0.6)] {
-        let s = ClosedLoopScenario::table3(id).unwrap();
+        let s = rigid(id);
         let at = |h: f64, shorter_delay: f64| {
             closed_loop::run_with(
                 &arm(),
@@ -400,7 +410,8 @@ fn rows_that_need_later_models_say_so() {
         assert!(e.contains(what) && e.contains(&id.to_string()), "{e}");
     }
     assert!(ClosedLoopScenario::table3(5).is_err());
-    // 33 is 32 on the deformable lower arm; 26 and 27 stay rigid by default
+    // Table 3's lower arm: 33 is 32 on the deformable lower arm; 26 and 27 are
+    // deformable too, every other closed-loop row rigid.
     let s33 = ClosedLoopScenario::table3(33).unwrap();
     assert_eq!(s33.lower_arm, LowerArm::Deformable);
     let s32 = ClosedLoopScenario::table3(32).unwrap();
@@ -414,11 +425,14 @@ fn rows_that_need_later_models_say_so() {
         s32,
         "33 differs from 32 only by its lower arm"
     );
-    for id in [26, 27] {
-        assert_eq!(
-            ClosedLoopScenario::table3(id).unwrap().lower_arm,
-            LowerArm::Rigid
-        );
+    for (id, lower_arm) in [
+        (26, LowerArm::Deformable),
+        (27, LowerArm::Deformable),
+        (29, LowerArm::Rigid),
+        (30, LowerArm::Rigid),
+        (31, LowerArm::Rigid),
+    ] {
+        assert_eq!(ClosedLoopScenario::table3(id).unwrap().lower_arm, lower_arm);
     }
 }
 

@@ -12,7 +12,9 @@ use solver::arm::ArmModel;
 use solver::cosim::fmu_link::FmuController;
 use solver::cosim::master::LinkInputs;
 use solver::scenario::closed_loop;
-use solver::scenario::{ClosedLoopOptions, ClosedLoopScenario, ControllerChoice, RunResult};
+use solver::scenario::{
+    ClosedLoopOptions, ClosedLoopScenario, ControllerChoice, LowerArm, RunResult,
+};
 
 fn tmp(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("armsim-clfmu-{tag}-{}", std::process::id()));
@@ -26,6 +28,9 @@ fn run(id: u32, controller: ControllerChoice, stop: f64) -> RunResult {
     let opts = ClosedLoopOptions {
         controller,
         stop: Some(stop),
+        // The controller does not see which lower arm the FE model has; the rigid
+        // one keeps the comparison fast (27 defaults to the deformable arm).
+        lower_arm: Some(LowerArm::Rigid),
         ..ClosedLoopOptions::default()
     };
     closed_loop::run(&ArmModel::bundled().unwrap(), &s, &opts)
@@ -126,6 +131,8 @@ fn armsim_run_27_writes_the_closed_loop_results_and_fails_cleanly() {
         fmu.to_str().unwrap(),
         "--stop",
         "0.3",
+        "--lower-arm",
+        "rigid",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -158,6 +165,27 @@ fn armsim_run_27_writes_the_closed_loop_results_and_fails_cleanly() {
         .unwrap()
         .contains("NeuromuscularController.fmu"));
     assert!(std::fs::metadata(dir.join("plot.png")).unwrap().len() > 5000);
+    // Without --lower-arm, 27 runs on Table 3's deformable lower arm (10 ms here).
+    let def = d.join("default");
+    let o = armsim(&[
+        "run",
+        "27",
+        "--fmu",
+        fmu.to_str().unwrap(),
+        "--stop",
+        "0.01",
+        "--mesh-every",
+        "0",
+        "--out",
+        def.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(def.join("sim27").join("summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(summary["lower_arm"], "deformable");
+    assert!(!def.join("sim27").join("mesh").exists(), "--mesh-every 0");
 
     // Failures: one line naming the problem, exit 1, nothing written.
     let nothing = d.join("nothing");

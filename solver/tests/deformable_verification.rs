@@ -17,7 +17,7 @@ use solver::fe::model::{
     BeamSectionDef, Control, Element, Load, MassLump, Model, Motion, RigidBody,
 };
 use solver::fe::Simulation;
-use solver::scenario::{self, ClosedLoopOptions, ClosedLoopScenario, RunOptions};
+use solver::scenario::{self, ClosedLoopOptions, ClosedLoopScenario, LowerArm, RunOptions};
 
 type V3 = Vector3<f64>;
 
@@ -314,6 +314,7 @@ fn options_26(arm: &ArmModel) -> FeArmOptions {
         &RunOptions {
             closed_loop: ClosedLoopOptions {
                 stop: Some(1e-3),
+                lower_arm: Some(LowerArm::Rigid),
                 ..ClosedLoopOptions::default()
             },
             ..RunOptions::default()

@@ -115,8 +115,8 @@ fn default_pulse_start() -> f64 {
 }
 
 impl ClosedLoopScenario {
-    /// Table 3 row `id` (26, 27, 29–32 run here; 28, 33 and 34 need the contact elbow
-    /// or the deformable forearm, which are not implemented yet).
+    /// Table 3 row `id` (26, 27 and 29–33 run here; 28 and 34 need the contact
+    /// elbow, which is not implemented yet).
     pub fn table3(id: u32) -> Result<ClosedLoopScenario, ScenarioError> {
         let sim = lookup(id).ok_or(ScenarioError::NoSuchSimulation { id })?;
         let Kind::ClosedLoop {
@@ -147,14 +147,9 @@ impl ClosedLoopScenario {
             load,
             gains,
             extensor_cocontraction: EXTENSOR_COCONTRACTION,
-            // Table 3's lower arm, except 26 and 27: they stay on the rigid arm by
-            // default while a 2 s run of the deformable one takes minutes (it is
-            // `--lower-arm deformable`); 33 is 32 on the deformable arm, so it has it.
-            lower_arm: if matches!(id, 26 | 27) {
-                LowerArm::Rigid
-            } else {
-                paper_lower_arm
-            },
+            // Table 3's lower arm: deformable for 26, 27 and 33, rigid for the rest
+            // (`--lower-arm` overrides it).
+            lower_arm: paper_lower_arm,
             elbow_joint: ElbowJoint::Revolute,
             hand_mass: added_mass_kg > 0.0,
             // The damper stabilises the feedback loop; without feedback (26: all
@@ -270,6 +265,9 @@ pub struct ClosedLoopOptions {
     pub mesh: Option<(std::path::PathBuf, f64)>,
     /// Time the FE step's phases: the summary gets `fe_profile` (`armsim bench`).
     pub profile: bool,
+    /// Show a bar of the simulated time on stderr (`armsim run`; drawn only when
+    /// stderr is a terminal): a deformable run takes minutes.
+    pub progress: bool,
 }
 
 impl Default for ClosedLoopOptions {
@@ -284,6 +282,7 @@ impl Default for ClosedLoopOptions {
             lower_arm: None,
             mesh: None,
             profile: false,
+            progress: false,
         }
     }
 }
@@ -395,6 +394,17 @@ pub fn run_with(
         ),
         _ => None,
     };
+    let bar = if opts.progress {
+        let bar = indicatif::ProgressBar::new((stop * 1e3).round() as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} ms simulated, {eta} left",
+        ) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
     let tr = master::run_observed(
         &fe,
         link.as_mut(),
@@ -404,12 +414,16 @@ pub fn run_with(
             reference,
             profile: opts.profile,
         },
-        &mut |sim| match mesh.as_mut() {
-            Some(w) => w.observe(sim).map_err(|e| e.to_string()),
-            None => Ok(()),
+        &mut |sim| {
+            bar.set_position((sim.time() * 1e3).round() as u64);
+            match mesh.as_mut() {
+                Some(w) => w.observe(sim).map_err(|e| e.to_string()),
+                None => Ok(()),
+            }
         },
     )
     .map_err(|e| ScenarioError::Master { id, source: e })?;
+    bar.finish_and_clear();
     let summary = summarize(arm, s, opts, &params, &link.describe(), stop, &tr);
     let stopped = tr
         .stopped
