@@ -406,6 +406,11 @@ fn deformable_lower_arm_json(
         "stable_dt_s": dt,
         "stable_dt_limited_by": limiting,
         "min_scaled_jacobian": quality.min_scaled_jacobian,
+        // The upper-arm sleeve (within the counts above): upper-arm flesh, fixed to
+        // the humerus at its far end, not part of lower_arm.*.
+        "sleeve_nodes": d.sleeve_nodes.len(),
+        "sleeve_solid_elements": d.sleeve_elements.len(),
+        "sleeve_mass_kg": d.mesh.sleeve.as_ref().map_or(0.0, |sl| sl.mass(&d.mesh.nodes, d.mesh.tissue_density)),
     });
     Ok((lower, mesh))
 }

@@ -243,14 +243,18 @@ fn arm_option_loads_another_file_and_names_file_and_field_on_error() {
 fn model_describes_the_deformable_lower_arm_and_its_mesh() {
     // The deformable forearm's keys. Independent values: the mesh counts follow from
     // the generator's defaults (8 × 8 cells across, 28 layers, 5 slices per bone:
-    // 9·9·29 nodes, 8·8·28 hexahedra, 2·4 beams); mass and inertia are the rigid
-    // arm's within the 2 % the calibration aims for (paper: 324 / 760 kg cm²).
+    // 9·9·29 nodes, 8·8·28 hexahedra, 2·4 beams; the upper-arm sleeve's 2 columns ×
+    // 8 cells across, 4 swept and 50 mm / 10 mm = 5 extruded sections: 3·9·9 nodes of
+    // its own and 2·8·9 hexahedra); mass and inertia are the rigid arm's within the
+    // 2 % the calibration aims for (paper: 324 / 760 kg cm²).
     let o = armsim(&["model", "--lower-arm", "deformable"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let m: Value = serde_json::from_slice(&o.stdout).unwrap();
     let mesh = &m["mesh"];
-    assert_eq!(mesh["nodes"], 9 * 9 * 29);
-    assert_eq!(mesh["solid_elements"], 8 * 8 * 28);
+    assert_eq!(mesh["sleeve_nodes"], 3 * 9 * 9);
+    assert_eq!(mesh["sleeve_solid_elements"], 2 * 8 * 9);
+    assert_eq!(mesh["nodes"], 9 * 9 * 29 + 3 * 9 * 9);
+    assert_eq!(mesh["solid_elements"], 8 * 8 * 28 + 2 * 8 * 9);
     assert_eq!(mesh["beam_elements"], 8);
     assert_eq!(mesh["rigid_slices"], 10);
     // the 12 muscles and the 8 beams are the other elements

@@ -4,7 +4,7 @@
 //! shortened closed-loop run with its mesh files. The long runs (2 s) are
 //! benchmarks and `armsim run 33`, not tests.
 
-use solver::arm::deformable::{Bone, DeformableArmParams, SliceKind};
+use solver::arm::deformable::{Bone, DeformableArmParams, MassSum, SliceKind};
 use solver::arm::fe_model::{self, FeArm, FeArmOptions, LowerArmModel, LOWER_ARM_BODY};
 use solver::arm::ArmModel;
 use solver::fe::Simulation;
@@ -41,7 +41,22 @@ fn the_engine_assembles_the_mass_the_generator_computed() {
         let (c, n) = (fe.axis_point, fe.axis);
         let engine = fe.lower_arm_mass_properties(&sim);
         let d = fe.deformable.as_ref().unwrap();
-        let gen = d.mesh.mass_properties(hand_mass);
+        // The sleeve (upper-arm flesh) lumps its first ring's consistent share onto the
+        // forearm's proximal section, which turns with the lower arm: add those masses
+        // at their nodes to the generator's forearm.
+        let mut sum = MassSum::new(d.mesh.frame.origin);
+        sum.add(&d.mesh.mass_properties(hand_mass));
+        let sleeve = d
+            .mesh
+            .sleeve
+            .as_ref()
+            .expect("the default arm has its sleeve");
+        let shared = sleeve.mass_on_shared_nodes(&d.mesh.nodes, d.mesh.tissue_density);
+        assert_eq!(shared.len(), 3 * 9, "the band's 3 rows of 9 nodes");
+        for (k, m) in shared {
+            sum.add_point(m, &d.mesh.nodes[k]);
+        }
+        let gen = sum.finish();
         // the model is built at 88° = the generator's posture: no rotation between them
         let (fr_c, fr_n) = (d.mesh.frame.origin, d.mesh.frame.axis);
         assert!((fr_c - c).norm() < 1e-12 && (fr_n - n).norm() < 1e-12);

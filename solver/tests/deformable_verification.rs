@@ -197,7 +197,13 @@ fn the_arm_spun_about_the_elbow_stores_no_more_than_its_centripetal_load_explain
     let theta0 = 88f64.to_radians();
     let fe = build(
         &arm,
-        DeformableArmParams::default(),
+        // Without the upper-arm sleeve: it is fixed to the humerus, so a spin of the
+        // lower arm stretches it by design (its own strain is not an objectivity
+        // error; with it the peak is about twice as large, still far under the bound).
+        DeformableArmParams {
+            sleeve_length: 0.0,
+            ..DeformableArmParams::default()
+        },
         FeArmOptions {
             drive: ElbowDrive::Prescribed {
                 angle: Curve::table(vec![[0.0, theta0], [1.0, theta0 + omega]]),

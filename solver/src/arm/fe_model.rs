@@ -227,8 +227,12 @@ pub struct DeformableLowerArm {
     /// Model element indices of the tissue hexahedra and of the bone beams.
     pub tissue_elements: std::ops::Range<usize>,
     pub beam_elements: std::ops::Range<usize>,
-    /// Model node indices of the tissue nodes.
+    /// Model node indices of the tissue nodes (the sleeve's own last).
     pub tissue_nodes: std::ops::Range<usize>,
+    /// Model node indices of the upper-arm sleeve's own nodes, and element indices of
+    /// its hexahedra (empty without a sleeve): upper-arm flesh.
+    pub sleeve_nodes: std::ops::Range<usize>,
+    pub sleeve_elements: std::ops::Range<usize>,
     /// Mass properties of everything the lower arm's bodies and elements carry, in
     /// the model's posture (with the hand mass if it was added).
     pub mass_properties: MassProperties,
@@ -252,8 +256,14 @@ impl FeArm {
             }
         }
         let handle = self.rig.as_ref().map(|r| r.handle_node);
+        // The sleeve's own nodes are upper-arm flesh (what it lumps onto the forearm's
+        // nodes is counted with them).
+        let sleeve = self
+            .deformable
+            .as_ref()
+            .map_or(0..0, |d| d.sleeve_nodes.clone());
         for (k, is_slaved) in slaved.iter().enumerate() {
-            if !is_slaved && Some(k) != handle {
+            if !is_slaved && Some(k) != handle && !sleeve.contains(&k) {
                 if let (Some(m), Some(x)) = (sim.node_mass(k), sim.node_position(k)) {
                     sum.add_point(m, &x);
                 }
@@ -422,7 +432,11 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
     let mut nodes = deformable
         .as_ref()
         .map_or(Vec::new(), |(_, parts)| parts.nodes.clone());
-    let mut upper_nodes = Vec::new();
+    // The upper arm's nodes: the sleeve's far end (fixed to the humerus), then the
+    // muscles' origins.
+    let mut upper_nodes = deformable
+        .as_ref()
+        .map_or(Vec::new(), |(_, parts)| parts.sleeve_fixed_nodes.clone());
     // (body, node) of every node slaved to a lower-arm body
     let mut lower_nodes: Vec<(usize, usize)> = Vec::new();
     let mut elements = Vec::new();
@@ -588,6 +602,8 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         let shift = |r: &std::ops::Range<usize>| r.start + offset..r.end + offset;
         DeformableLowerArm {
             tissue_nodes: 0..p.nodes.len(),
+            sleeve_nodes: p.sleeve_nodes.clone(),
+            sleeve_elements: shift(&p.sleeve_elements),
             tissue_elements: shift(&p.tissue_elements),
             beam_elements: shift(&p.beam_elements),
             slice_body: p.slice_body,

@@ -17,6 +17,9 @@
 //!   flesh mass is scaled by its share outside the bones) to the quadrature of that
 //!   share, and every element keeps the full flesh mass, so no element's stable step
 //!   shrinks with a small share of flesh.
+//! * **Upper-arm sleeve.** Its own nodes follow the forearm's, its hexahedra the
+//!   forearm's (part `sleeve`, the same flesh), and its last section's nodes are
+//!   listed for the engine wiring to fix to the humerus.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -31,6 +34,7 @@ pub const TISSUE_MATERIAL: &str = "tissue";
 /// Part names of the tissue hexahedra (outside / centroid inside a bone) and of the beams.
 pub const TISSUE_PART: &str = "tissue";
 pub const TISSUE_IN_BONE_PART: &str = "tissue_in_bone";
+pub const SLEEVE_PART: &str = "sleeve";
 pub const ULNA_PART: &str = "ulna";
 pub const RADIUS_PART: &str = "radius";
 
@@ -66,8 +70,15 @@ pub struct FeParts {
     pub parts: Vec<String>,
     /// `slice_body[s]`: the model body of slice `s`.
     pub slice_body: Vec<usize>,
-    /// Model element indices of the tissue hexahedra and of the beams.
+    /// Model element indices of the tissue hexahedra (the sleeve's last) and of the
+    /// beams.
     pub tissue_elements: std::ops::Range<usize>,
+    /// Model element indices of the sleeve's hexahedra (within `tissue_elements`).
+    pub sleeve_elements: std::ops::Range<usize>,
+    /// Model node indices of the sleeve's own nodes (after the forearm's).
+    pub sleeve_nodes: std::ops::Range<usize>,
+    /// Model node indices of the sleeve's last section: to be fixed to the humerus.
+    pub sleeve_fixed_nodes: Vec<usize>,
     pub beam_elements: std::ops::Range<usize>,
     /// Mass, centre of mass and inertia of what the pieces carry (placed), for the
     /// check against the generator's.
@@ -95,7 +106,7 @@ pub fn fe_parts(
     }
 
     let nodes: Vec<Node> = lower
-        .nodes
+        .all_tissue_nodes()
         .iter()
         .map(|x| Node {
             position: place(x),
@@ -168,6 +179,15 @@ pub fn fe_parts(
             ),
         })
         .collect();
+    let sleeve_start = first_element + elements.len();
+    if let Some(sl) = &lower.sleeve {
+        elements.extend(sl.hexes.iter().map(|h| Element::Hex8 {
+            nodes: h.map(|k| first_node + k),
+            material: TISSUE_MATERIAL.to_string(),
+            part: Some(SLEEVE_PART.to_string()),
+        }));
+    }
+    let sleeve_elements = sleeve_start..first_element + elements.len();
     let tissue_elements = first_element..first_element + elements.len();
     for beam in &lower.beams {
         elements.push(Element::Beam {
@@ -208,11 +228,24 @@ pub fn fe_parts(
                 hourglass: None,
             },
         )],
-        parts: [TISSUE_PART, TISSUE_IN_BONE_PART, ULNA_PART, RADIUS_PART]
-            .map(String::from)
-            .to_vec(),
+        parts: [
+            TISSUE_PART,
+            TISSUE_IN_BONE_PART,
+            SLEEVE_PART,
+            ULNA_PART,
+            RADIUS_PART,
+        ]
+        .map(String::from)
+        .to_vec(),
         slice_body,
         tissue_elements,
+        sleeve_elements,
+        sleeve_nodes: lower.sleeve.as_ref().map_or(0..0, |sl| {
+            first_node + sl.first_node..first_node + sl.first_node + sl.nodes.len()
+        }),
+        sleeve_fixed_nodes: lower.sleeve.as_ref().map_or(Vec::new(), |sl| {
+            sl.fixed_nodes.iter().map(|k| first_node + k).collect()
+        }),
         beam_elements,
         mass_properties,
     }
@@ -266,6 +299,13 @@ fn placed_mass_properties(
     let mut sum = super::MassSum::new(place(&lower.frame.origin));
     for h in &lower.hexes {
         sum.add_hex(&lower.hex_nodes(h).map(|x| place(&x)), lower.tissue_density);
+    }
+    // The sleeve is upper-arm flesh, but its first ring lumps part of its mass onto
+    // the forearm's proximal section, which turns with the lower arm.
+    if let Some(sl) = &lower.sleeve {
+        for (k, m) in sl.mass_on_shared_nodes(&lower.nodes, lower.tissue_density) {
+            sum.add_point(m, &place(&lower.nodes[k]));
+        }
     }
     for b in bodies {
         for l in &b.extra_mass {

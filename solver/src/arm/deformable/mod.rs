@@ -8,6 +8,9 @@
 //! * the soft tissue is a structured hexahedral mesh of an elliptical envelope from
 //!   just proximal of the olecranon to the wrist (`tissue.rs`), its nodes inside a
 //!   bone tied to that bone's slice;
+//! * the upper-arm sleeve continues the posterior flesh round the point of the elbow
+//!   and up the back of the upper arm, fixed to the humerus at its far end
+//!   (`sleeve.rs`);
 //! * the hand is a rigid lump on the distal radius patch (`hand.rs`);
 //! * mass properties by 2 × 2 × 2 Gauss quadrature (`mass.rs`), element quality and
 //!   the stable step (`quality.rs`), and the calibration of the two circumferences to
@@ -34,6 +37,7 @@ mod hand;
 mod mass;
 mod params;
 mod quality;
+mod sleeve;
 mod tissue;
 
 use std::fmt;
@@ -50,6 +54,7 @@ pub use hand::{HandBody, HandMassLump};
 pub use mass::{MassProperties, MassSum};
 pub use params::DeformableArmParams;
 pub use quality::{corner_scaled_jacobians, MeshQuality};
+pub use sleeve::Sleeve;
 pub use tissue::{
     ellipse_perimeter, square_to_disc, Envelope, TissueGrid, TissueHex, TissuePart,
     MIN_TIED_PER_LAYER,
@@ -83,6 +88,9 @@ pub struct DeformableArm {
     /// Tissue node positions [m] (global, θ0), numbered by `grid`.
     pub nodes: Vec<V3>,
     pub hexes: Vec<TissueHex>,
+    /// The upper-arm sleeve (`sleeve.rs`), if `sleeve_length` > 0: upper-arm flesh,
+    /// not part of the lower arm's mass properties.
+    pub sleeve: Option<Sleeve>,
     /// The flesh's density [kg/m³]; an element's is this times its tissue fraction.
     pub tissue_density: f64,
     /// The flesh's law (its density is `tissue_density`).
@@ -261,6 +269,23 @@ pub fn generate(
     ];
     let moved_nodes = tissue::tie_nodes(&frame, &grid, &mut nodes, &mut slices, &chains);
     let hexes = tissue::classify(&frame, &nodes, &connectivity, &slices);
+    let sleeve = if p.sleeve_length > 0.0 {
+        let shoulder = V3::from(arm.data().landmarks.shoulder_centre_m);
+        Some(sleeve::build_sleeve(
+            &envelope,
+            &grid,
+            &nodes,
+            &sleeve::SleeveSpec {
+                columns: p.sleeve_columns,
+                sweep_divisions: p.sleeve_sweep_divisions,
+                length: p.sleeve_length,
+                layer_spacing: p.layer_spacing,
+                to_shoulder: shoulder - frame.origin,
+            },
+        )?)
+    } else {
+        None
+    };
     let bones = arm.data().bones.as_ref().expect("checked by layout");
     let mut beams = bones::bone_beams(
         Bone::Ulna,
@@ -285,6 +310,7 @@ pub fn generate(
         grid,
         nodes,
         hexes,
+        sleeve,
         tissue_density: p.tissue_density,
         tissue_material: p.tissue_material(),
         slice_added_inertia: p.slice_added_inertia,
@@ -376,11 +402,21 @@ impl DeformableArm {
         sum.finish()
     }
 
-    /// Quality of the tissue elements.
+    /// Every tissue node's position, the forearm's then the sleeve's own.
+    pub fn all_tissue_nodes(&self) -> Vec<V3> {
+        let mut all = self.nodes.clone();
+        if let Some(sl) = &self.sleeve {
+            all.extend_from_slice(&sl.nodes);
+        }
+        all
+    }
+
+    /// Quality of the tissue elements, the sleeve's included.
     pub fn quality(&self) -> MeshQuality {
+        let sleeve_hexes = self.sleeve.iter().flat_map(|sl| sl.hexes.iter().copied());
         quality::mesh_quality(
-            &self.nodes,
-            self.hexes.iter().map(|h| h.nodes),
+            &self.all_tissue_nodes(),
+            self.hexes.iter().map(|h| h.nodes).chain(sleeve_hexes),
             self.wave_speed,
             |x| Hex8::new(x).map(|h| h.volume()).unwrap_or(0.0),
         )
@@ -419,6 +455,12 @@ impl DeformableArm {
             inertia: without.about_axis(&c, &n),
             mass_with_hand_mass: with.mass,
             inertia_with_hand_mass: with.about_axis(&c, &n),
+            sleeve_nodes: self.sleeve.as_ref().map_or(0, |sl| sl.nodes.len()),
+            sleeve_hexes: self.sleeve.as_ref().map_or(0, |sl| sl.hexes.len()),
+            sleeve_mass: self
+                .sleeve
+                .as_ref()
+                .map_or(0.0, |sl| sl.mass(&self.nodes, self.tissue_density)),
             quality: self.quality(),
         }
     }
@@ -450,6 +492,10 @@ pub struct Summary {
     pub inertia: f64,
     pub mass_with_hand_mass: f64,
     pub inertia_with_hand_mass: f64,
+    /// The upper-arm sleeve's own nodes, hexahedra and mass (0 without a sleeve).
+    pub sleeve_nodes: usize,
+    pub sleeve_hexes: usize,
+    pub sleeve_mass: f64,
     pub quality: MeshQuality,
 }
 
@@ -502,6 +548,13 @@ impl fmt::Display for Summary {
             self.inertia,
             self.mass_with_hand_mass,
             self.inertia_with_hand_mass * 1e4
+        )?;
+        writeln!(
+            f,
+            "upper-arm sleeve: {} nodes, {} hexahedra, {:.1} g (upper-arm flesh, not counted above)",
+            self.sleeve_nodes,
+            self.sleeve_hexes,
+            self.sleeve_mass * 1e3
         )?;
         write!(
             f,

@@ -94,6 +94,20 @@ pub struct DeformableArmParams {
     pub cross_section_divisions: usize,
     /// Target axial element length [m]: 10 mm (the layers are spread evenly).
     pub layer_spacing: f64,
+    // ------------------------------------------------------------------ upper-arm sleeve
+    /// Length of the upper-arm sleeve along the humerus beyond its sweep round the
+    /// point of the elbow [m] (`sleeve.rs`, docs/deformable-arm.md §7): 50 mm, about a
+    /// fifth of the humerus, where the skin over the triceps no longer moves with the
+    /// elbow (approximate). 0 builds no sleeve.
+    pub sleeve_length: f64,
+    /// Element columns of the sleeve, counted from the posterior skin inward: 2 of the
+    /// 8 (the posterior quarter of the section, u ≤ −0.5, the skin, fat and the
+    /// superficial layer over the olecranon and triceps). More columns come closer to
+    /// the sweep line, where the swept elements thin out and would set the step.
+    pub sleeve_columns: usize,
+    /// Sections of the sweep round the point of the elbow: 4 (about 22° each; the
+    /// innermost elements are then 5 mm thick, no thinner than the forearm's).
+    pub sleeve_sweep_divisions: usize,
     // ------------------------------------------------------------------ hand
     /// Mass of the hand bones carried by the rigid hand [kg]: 0.1 (docs/model.md §6:
     /// the rigid lower arm includes about 0.1 kg of hand bones).
@@ -134,6 +148,9 @@ impl Default for DeformableArmParams {
             olecranon_cover: 0.005,
             cross_section_divisions: 8,
             layer_spacing: 0.010,
+            sleeve_length: 0.05,
+            sleeve_columns: 2,
+            sleeve_sweep_divisions: 4,
             hand_bones_mass: 0.1,
             hand_bones_distance: 0.34,
             hand_radii_of_gyration: [0.513, 0.628, 0.401].map(|r| r * hand_length),
@@ -209,6 +226,7 @@ impl DeformableArmParams {
         }
         above_zero("olecranon_cover", self.olecranon_cover, true)?;
         above_zero("slice_added_inertia", self.slice_added_inertia, true)?;
+        above_zero("sleeve_length", self.sleeve_length, true)?;
         above_zero("hand_bones_mass", self.hand_bones_mass, true)?;
         for r in self.hand_radii_of_gyration {
             above_zero("hand_radii_of_gyration", r, true)?;
