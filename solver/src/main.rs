@@ -487,7 +487,7 @@ impl RunArgs {
     fn options_into(&self, dir: &Path) -> Result<RunOptions, String> {
         let mut opts = self.options()?;
         if self.mesh_every > 0.0 {
-            opts.closed_loop.mesh = Some((dir.join("mesh"), self.mesh_every));
+            opts.mesh = Some((dir.join("mesh"), self.mesh_every));
         }
         Ok(opts)
     }
@@ -499,7 +499,7 @@ fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), String> {
             check_runnable(id)?;
             let dir = args.out.join(format!("sim{id}"));
             let mut opts = args.options_into(&dir)?;
-            opts.closed_loop.progress = true;
+            opts.progress = true;
             let r = scenario::run(arm, id, &opts).map_err(|e| e.to_string())?;
             (r, dir)
         }
@@ -513,6 +513,7 @@ fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), String> {
             let opts = args.options_into(&dir)?;
             let cl = ClosedLoopOptions {
                 progress: true,
+                mesh: opts.mesh.clone(),
                 stop: opts
                     .closed_loop
                     .stop

@@ -237,3 +237,65 @@ fn unwritable_output_is_a_clear_error() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("shorter than two"));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn an_open_loop_run_the_flesh_cannot_follow_keeps_its_samples_and_mesh_files() {
+    // Passive flexion (sim 1) on the deformable arm squeezed into 2 % of its time:
+    // 52° out and back in 115 ms, ~900°/s at its fastest, 50 times Table 3's speed.
+    // The flesh cannot follow the driven patch and an element inverts after about
+    // 12 ms. The run must stop with exit code 1 and one line naming the element, its
+    // part and the time, and keep what it had: the 1 ms samples before the stop,
+    // a summary saying it is incomplete, and the mesh series up to there.
+    let d = tmp("open_loop_tear");
+    let out = d.join("results");
+    let o = armsim(&[
+        "run",
+        "1",
+        "--lower-arm",
+        "deformable",
+        "--duration-scale",
+        "0.02",
+        "--mesh-every",
+        "0.005",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for part in [
+        "armsim:", "element ", "(part ", "inverted", "t = ", "complete",
+    ] {
+        assert!(err.contains(part), "{part:?} missing from {err}");
+    }
+    let dir = out.join("sim1");
+    let s = summary(&dir);
+    assert_eq!(s["complete"], Value::Bool(false));
+    assert_eq!(s["lower_arm"], "deformable");
+    let stopped = s["stopped_at_s"].as_f64().unwrap();
+    assert!(stopped > 0.0 && stopped < 0.115, "{stopped}");
+    assert!(s["stopped_by"].as_str().unwrap().contains("inverted"));
+    // Samples every 1 ms from the first (t = 1 ms), all before the stop.
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let times: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|r| r.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(times.len(), (stopped / 1e-3).floor() as usize, "{times:?}");
+    assert!(*times.last().unwrap() <= stopped);
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .contains("elbow_element_moment_nm"));
+    assert!(is_png(&dir.join("plot.png")));
+    // The mesh series: t = 0 and every 5 ms reached before the stop.
+    let pvd = std::fs::read_to_string(dir.join("mesh/mesh.pvd")).unwrap();
+    let snapshots = pvd.matches("<DataSet").count();
+    assert_eq!(snapshots, (stopped / 5e-3).floor() as usize + 1, "{pvd}");
+    for k in 0..snapshots {
+        assert!(dir.join(format!("mesh/mesh_{k:05}.vtu")).is_file());
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -336,3 +336,41 @@ fn muscle_damping_d_adds_its_parallel_damping_moment_where_the_muscle_stays_in_t
         "D's moment {got} vs {expected}"
     );
 }
+
+#[test]
+fn the_drive_reaction_and_the_sum_of_the_elements_give_the_same_stiffness_on_the_rigid_arm() {
+    // Two independent measures of the elbow moment: the drive's constraint reaction
+    // (I·θ̈ − n·R_p, from the engine's rigid-body solve) and Σ F_i·r_i(θ) + the joint
+    // spring (the FE muscle forces times the arm model's moment arms, no reaction).
+    // On the rigid lower arm nothing else acts, so the two fitted stiffnesses must
+    // agree; the reaction is one 0.1 ms step older than the forces, which at these
+    // speeds (≤ 36°/s) shifts the moment by k·Δθ ≲ 3e-5 N m, far below the 1e-3
+    // N m/rad allowed (0.1 % of k), which the summary's 4-decimal rounding fits in.
+    for id in [1, 3] {
+        let r = run(id);
+        let drive = num(&r, "passive_stiffness_nm_per_rad");
+        let elements = num(&r, "passive_stiffness_elements_nm_per_rad");
+        assert!(
+            (drive - elements).abs() < 1e-3,
+            "sim {id}: {drive} vs {elements}"
+        );
+        assert!(num(&r, "passive_stiffness_drive_minus_elements_nm_per_rad").abs() < 1e-3);
+        assert_eq!(r.summary["lower_arm"], "rigid");
+        // The moment columns themselves, sample by sample (away from the start, where
+        // the drive's acceleration and the one-step lag meet the rest state): the lag
+        // is worth k·θ̇·Δt, largest near the turn, where k reaches ~50 N m/rad at θ̇ ≈
+        // 0.5 rad/s: ~3e-3 N m (measured 2.7e-3).
+        let tr = &r.trace;
+        let worst = tr
+            .moment
+            .iter()
+            .zip(&tr.element_moment)
+            .skip(10)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 1e-2,
+            "sim {id}: largest sample difference {worst} N m"
+        );
+    }
+}

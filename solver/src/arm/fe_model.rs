@@ -239,6 +239,16 @@ pub struct DeformableLowerArm {
 }
 
 impl FeArm {
+    /// The elements mesh files draw as lines: every muscle (arm.json order), then
+    /// the deformable lower arm's bone beams.
+    pub fn drawn_lines(&self) -> Vec<usize> {
+        let mut lines = self.muscle_elements.clone();
+        if let Some(d) = &self.deformable {
+            lines.extend(d.beam_elements.clone());
+        }
+        lines
+    }
+
     /// The lower arm's mass properties as the engine assembled them (its bodies' mass
     /// and inertia, built from their nodes and lumps, plus the free nodes' lumped
     /// masses), in the current state of `sim`: an independent sum of what

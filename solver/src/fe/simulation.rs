@@ -31,7 +31,7 @@ use crate::fe::forces::external::add_external_forces;
 use crate::fe::forces::joint::add_joint_forces;
 use crate::fe::forces::muscle::{add_muscle_forces, Muscle};
 use crate::fe::forces::solid::{add_solid_forces, commit_viscous_states, SolidState};
-use crate::fe::forces::{Forces, State};
+use crate::fe::forces::{Forces, PointRef, State};
 use crate::fe::joints::{JointForce, JointReport, JointState};
 use crate::fe::model::{Material, Model};
 use crate::fe::output::{self, History};
@@ -215,6 +215,28 @@ impl Simulation {
             Slot::Beam(b) => self.elements.beams.get(*b),
             _ => None,
         }
+    }
+    /// The current line of a muscle (origin, via points, insertion) or a beam (its
+    /// two ends on their bodies): positions and velocities, for drawing; None for
+    /// other elements.
+    pub fn element_path(&self, element: usize) -> Option<Vec<PathPoint>> {
+        let points = match self.elements.slots.get(element)? {
+            Slot::Muscle(m) => self.elements.muscles.get(*m)?.path.clone(),
+            Slot::Beam(b) => {
+                let beam = self.elements.beams.get(*b)?;
+                vec![
+                    PointRef::Body(beam.bodies[0], beam.offsets[0]),
+                    PointRef::Body(beam.bodies[1], beam.offsets[1]),
+                ]
+            }
+            _ => return None,
+        };
+        Some(
+            points
+                .into_iter()
+                .map(|p| p.state(&self.nodes, &self.bodies))
+                .collect(),
+        )
     }
     /// The strain energy stored in all beams at the current state [J].
     pub fn beam_energy(&mut self) -> Result<f64, SimError> {

@@ -8,10 +8,13 @@
 //!
 //! What a snapshot holds ([`MeshSnapshot`]): the current positions [m], point
 //! arrays `displacement` [m] (from the model's initial positions) and `velocity`
-//! [m/s]; hexahedra (VTK_HEXAHEDRON, 12) and optional two-node lines (VTK_LINE, 3:
-//! the bones' beams, for instance); cell arrays `part` (the index in
-//! `Model::parts`, −1 for none), `von_mises` [Pa], `strain_energy_density` [J/m³
-//! of reference volume] and `volume_ratio` (J) — the three NaN on lines.
+//! [m/s]; hexahedra (VTK_HEXAHEDRON, 12) and two-node lines (VTK_LINE, 3): each
+//! muscle's path and each bone beam, drawn from their own points (a beam's ends
+//! are on rigid bodies, not nodes); cell arrays `part` (the index in
+//! `Model::parts`, −1 for none), `element` (the model element index), `von_mises`
+//! [Pa], `strain_energy_density` [J/m³ of reference volume] and `volume_ratio` (J)
+//! — the three NaN on lines — and `axial_force` [N] (tension > 0; NaN on
+//! hexahedra).
 
 use std::io;
 use std::ops::Range;
@@ -23,9 +26,10 @@ use vtkio::model::{
     VertexNumbers, Vtk,
 };
 
-use crate::fe::model::Element;
+use crate::fe::model::{Element, Model, ViaPoint};
 use crate::fe::{SimError, Simulation};
 use crate::io::{write_atomic, WriteError};
+use nalgebra::Vector3;
 
 /// A mesh file could not be made or written.
 #[derive(Debug, thiserror::Error)]
@@ -77,12 +81,17 @@ pub struct MeshSnapshot {
     pub lines: Vec<[usize; 2]>,
     /// The cell's part: its index in `Model::parts`, −1 for none. Hexahedra, then lines.
     pub cell_part: Vec<i32>,
+    /// The model element each cell draws (a muscle or beam gives one line per
+    /// segment). Hexahedra, then lines.
+    pub cell_element: Vec<i32>,
     /// Von Mises stress of each hexahedron's Cauchy stress [Pa].
     pub von_mises: Vec<f64>,
     /// Strain energy per unit reference volume of each hexahedron [J/m³].
     pub strain_energy_density: Vec<f64>,
     /// Current / reference volume of each hexahedron.
     pub volume_ratio: Vec<f64>,
+    /// Axial force of each line's element [N], tension > 0.
+    pub axial_force: Vec<f64>,
 }
 
 impl MeshSnapshot {
@@ -91,13 +100,14 @@ impl MeshSnapshot {
     /// the model's initial positions, velocities), the hex8 model elements
     /// `hex_elements` the hexahedra (with their state from
     /// [`Simulation::solid_state`], which evaluates the forces if a step
-    /// invalidated them), and `lines` (pairs of model nodes) the line cells, of no
-    /// part. Every node a cell uses must be in `nodes`.
+    /// invalidated them), and each muscle or beam of `line_elements` a polyline
+    /// of its own points after the nodes ([`Simulation::element_path`]), one line
+    /// cell per segment. Every node a hexahedron uses must be in `nodes`.
     pub fn from_simulation(
         sim: &mut Simulation,
         nodes: &[usize],
         hex_elements: Range<usize>,
-        lines: &[[usize; 2]],
+        line_elements: &[usize],
     ) -> Result<MeshSnapshot, MeshError> {
         let node_count = sim.model().nodes.len();
         // Model node → point index.
@@ -147,6 +157,7 @@ impl MeshSnapshot {
                 }
             };
             snapshot.cell_part.push(part);
+            snapshot.cell_element.push(e as i32);
             let state = sim.solid_state(e)?;
             snapshot.von_mises.push(state.von_mises);
             snapshot
@@ -154,10 +165,25 @@ impl MeshSnapshot {
                 .push(state.strain_energy_density);
             snapshot.volume_ratio.push(state.volume_ratio);
         }
-        for (l, &[a, b]) in lines.iter().enumerate() {
-            let cell = format!("line {l}");
-            snapshot.lines.push([point(a, &cell)?, point(b, &cell)?]);
-            snapshot.cell_part.push(-1);
+        for &e in line_elements {
+            let not_a_line =
+                || MeshError::Invalid(format!("elements[{e}] is not a muscle or a beam"));
+            let (initial, part) = initial_line(sim.model(), e).ok_or_else(not_a_line)?;
+            let part = part_index(sim, part.as_deref());
+            let path = sim.element_path(e).ok_or_else(not_a_line)?;
+            let force = sim.element_force(e)?;
+            let first = snapshot.points.len();
+            for (p, x0) in path.iter().zip(&initial) {
+                snapshot.points.push(p.position.into());
+                snapshot.displacement.push((p.position - x0).into());
+                snapshot.velocity.push(p.velocity.into());
+            }
+            for s in 1..path.len() {
+                snapshot.lines.push([first + s - 1, first + s]);
+                snapshot.cell_part.push(part);
+                snapshot.cell_element.push(e as i32);
+                snapshot.axial_force.push(force);
+            }
         }
         Ok(snapshot)
     }
@@ -171,6 +197,12 @@ impl MeshSnapshot {
             ("displacement", self.displacement.len(), n),
             ("velocity", self.velocity.len(), n),
             ("cell_part", self.cell_part.len(), h + self.lines.len()),
+            (
+                "cell_element",
+                self.cell_element.len(),
+                h + self.lines.len(),
+            ),
+            ("axial_force", self.axial_force.len(), self.lines.len()),
             ("von_mises", self.von_mises.len(), h),
             ("strain_energy_density", self.strain_energy_density.len(), h),
             ("volume_ratio", self.volume_ratio.len(), h),
@@ -245,7 +277,13 @@ impl MeshSnapshot {
                     Attribute::scalars("strain_energy_density", 1)
                         .with_data(per_cell(&self.strain_energy_density)),
                     Attribute::scalars("volume_ratio", 1).with_data(per_cell(&self.volume_ratio)),
+                    Attribute::scalars("axial_force", 1).with_data(
+                        std::iter::repeat_n(f64::NAN, self.hexes.len())
+                            .chain(self.axial_force.iter().copied())
+                            .collect::<Vec<f64>>(),
+                    ),
                     Attribute::scalars("part", 1).with_data(self.cell_part.clone()),
+                    Attribute::scalars("element", 1).with_data(self.cell_element.clone()),
                 ],
             },
         };
@@ -256,6 +294,33 @@ impl MeshSnapshot {
             data: DataSet::inline(piece),
             file_path: None,
         }
+    }
+}
+
+/// The line of muscle or beam element `e` in the model's initial configuration
+/// (the points [`Simulation::element_path`] gives, in its order) and its part.
+fn initial_line(model: &Model, e: usize) -> Option<(Vec<Vector3<f64>>, Option<String>)> {
+    let node = |k: usize| model.nodes.get(k).map(|n| n.position);
+    match model.elements.get(e)? {
+        Element::Muscle {
+            origin,
+            insertion,
+            via,
+            part,
+            ..
+        } => {
+            let mut line = vec![node(*origin)?];
+            for v in via {
+                line.push(match v {
+                    ViaPoint::Node { node: k } => node(*k)?,
+                    ViaPoint::Body { position, .. } => *position,
+                });
+            }
+            line.push(node(*insertion)?);
+            Some((line, part.clone()))
+        }
+        Element::Beam { ends, part, .. } => Some((ends.to_vec(), part.clone())),
+        _ => None,
     }
 }
 
@@ -389,15 +454,18 @@ pub struct PeriodicMeshWriter {
     next: f64,
     nodes: Vec<usize>,
     hexes: Range<usize>,
+    lines: Vec<usize>,
 }
 
 impl PeriodicMeshWriter {
-    /// A series `mesh.pvd` in `dir` of model nodes `nodes` and hex8 elements `hexes`.
+    /// A series `mesh.pvd` in `dir` of model nodes `nodes`, hex8 elements `hexes`
+    /// and the muscles and beams `lines` (see [`MeshSnapshot::from_simulation`]).
     pub fn new(
         dir: impl Into<PathBuf>,
         every: f64,
         nodes: Vec<usize>,
         hexes: Range<usize>,
+        lines: Vec<usize>,
     ) -> Result<PeriodicMeshWriter, MeshError> {
         if !(every.is_finite() && every > 0.0) {
             return Err(MeshError::Invalid(format!(
@@ -410,6 +478,7 @@ impl PeriodicMeshWriter {
             next: 0.0,
             nodes,
             hexes,
+            lines,
         })
     }
 
@@ -420,7 +489,8 @@ impl PeriodicMeshWriter {
         if sim.time() + 1e-6 * self.every < self.next {
             return Ok(());
         }
-        let snapshot = MeshSnapshot::from_simulation(sim, &self.nodes, self.hexes.clone(), &[])?;
+        let snapshot =
+            MeshSnapshot::from_simulation(sim, &self.nodes, self.hexes.clone(), &self.lines)?;
         self.series.write(&snapshot)?;
         while self.next <= sim.time() + 1e-6 * self.every {
             self.next += self.every;
@@ -465,6 +535,8 @@ mod tests {
             hexes: vec![[0, 1, 2, 3, 4, 5, 6, 7], [1, 8, 9, 2, 5, 10, 11, 6]],
             lines: vec![[0, 11]],
             cell_part: vec![1, 0, -1],
+            cell_element: vec![3, 4, 7],
+            axial_force: vec![-2.5],
             von_mises: vec![1.5e3, 2.25e4],
             strain_energy_density: vec![12.0, 0.125],
             volume_ratio: vec![1.01, 0.98],
@@ -570,7 +642,14 @@ mod tests {
         );
         let cell = &piece.data.cell;
         assert_eq!(array(cell, "part").cast_into::<i32>().unwrap(), [1, 0, -1]);
+        assert_eq!(
+            array(cell, "element").cast_into::<i32>().unwrap(),
+            [3, 4, 7]
+        );
         let values = |name: &str| array(cell, name).cast_into::<f64>().unwrap();
+        let force = values("axial_force");
+        assert!(force[0].is_nan() && force[1].is_nan(), "{force:?}");
+        assert_eq!(force[2], -2.5);
         for (name, expected) in [
             ("von_mises", [1.5e3, 2.25e4]),
             ("strain_energy_density", [12.0, 0.125]),
@@ -692,7 +771,7 @@ mod tests {
         let mut sim = Simulation::new(&model).unwrap();
         sim.step().unwrap();
         let nodes: Vec<usize> = (0..12).rev().collect();
-        let snapshot = MeshSnapshot::from_simulation(&mut sim, &nodes, 0..2, &[[0, 11]]).unwrap();
+        let snapshot = MeshSnapshot::from_simulation(&mut sim, &nodes, 0..2, &[]).unwrap();
         assert_eq!(snapshot.time, sim.time());
         for (i, &k) in nodes.iter().enumerate() {
             let x = sim.node_position(k).unwrap();
@@ -721,9 +800,10 @@ mod tests {
             );
             assert_eq!(snapshot.volume_ratio[e], state.volume_ratio);
         }
-        assert_eq!(snapshot.lines, [[11, 0]]);
-        // "tissue" is part 1 of the model; the line has none.
-        assert_eq!(snapshot.cell_part, [1, 1, -1]);
+        assert!(snapshot.lines.is_empty());
+        // "tissue" is part 1 of the model.
+        assert_eq!(snapshot.cell_part, [1, 1]);
+        assert_eq!(snapshot.cell_element, [0, 1]);
         snapshot.validate().unwrap();
 
         // A node missing from the list, an element that is not a hex8.
@@ -731,5 +811,103 @@ mod tests {
         assert!(err.to_string().contains("uses node 11"), "{err}");
         let err = MeshSnapshot::from_simulation(&mut sim, &nodes, 0..3, &[]).unwrap_err();
         assert!(err.to_string().contains("elements[2]"), "{err}");
+        let err = MeshSnapshot::from_simulation(&mut sim, &nodes, 0..2, &[1]).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("elements[1] is not a muscle or a beam"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn muscles_and_bone_beams_are_drawn_as_lines_of_their_own_points() {
+        // The deformable arm: every muscle's path and every bone beam as polylines.
+        // Independent of the drawing code: a muscle's segments add up to the length
+        // its force law used (`Muscle::length`, computed by the force code from the
+        // same path), its first and last points are its origin and insertion nodes,
+        // and at t = 0 nothing has moved; a beam's ends are where the model put them.
+        use crate::arm::fe_model::{self, FeArmOptions, LowerArmModel};
+        let arm = crate::arm::ArmModel::bundled().unwrap();
+        let fe = fe_model::build(
+            &arm,
+            &FeArmOptions {
+                lower_arm: LowerArmModel::Deformable(Box::default()),
+                ..FeArmOptions::default()
+            },
+        )
+        .unwrap();
+        let d = fe.deformable.as_ref().unwrap();
+        let mut lines = fe.muscle_elements.clone();
+        lines.extend(d.beam_elements.clone());
+        let nodes: Vec<usize> = d.tissue_nodes.clone().collect();
+        let mut sim = Simulation::new(&fe.model).unwrap();
+        let at_rest =
+            MeshSnapshot::from_simulation(&mut sim, &nodes, d.tissue_elements.clone(), &lines)
+                .unwrap();
+        assert!(at_rest
+            .displacement
+            .iter()
+            .flatten()
+            .all(|u| u.abs() < 1e-15));
+        for _ in 0..20 {
+            sim.step().unwrap();
+        }
+        let snap =
+            MeshSnapshot::from_simulation(&mut sim, &nodes, d.tissue_elements.clone(), &lines)
+                .unwrap();
+        snap.validate().unwrap();
+        let hexes = d.tissue_elements.len();
+        assert_eq!(snap.hexes.len(), hexes);
+        let cells_of = |e: usize| -> Vec<usize> {
+            (0..snap.lines.len())
+                .filter(|&l| snap.cell_element[hexes + l] == e as i32)
+                .collect()
+        };
+        let p = |i: usize| Vector3::from(snap.points[i]);
+        for &e in &fe.muscle_elements {
+            let cells = cells_of(e);
+            let Element::Muscle {
+                origin,
+                insertion,
+                via,
+                ..
+            } = &fe.model.elements[e]
+            else {
+                unreachable!()
+            };
+            assert_eq!(cells.len(), via.len() + 1, "muscle {e}");
+            let length: f64 = cells
+                .iter()
+                .map(|&l| (p(snap.lines[l][1]) - p(snap.lines[l][0])).norm())
+                .sum();
+            let m = sim.muscle(e).unwrap();
+            assert!(
+                (length - m.length).abs() < 1e-12 * m.length,
+                "{length} vs {}",
+                m.length
+            );
+            assert_eq!(
+                p(snap.lines[cells[0]][0]),
+                sim.node_position(*origin).unwrap()
+            );
+            let last = snap.lines[*cells.last().unwrap()][1];
+            assert_eq!(p(last), sim.node_position(*insertion).unwrap());
+            assert_eq!(snap.axial_force[cells[0]], sim.element_force(e).unwrap());
+        }
+        for e in d.beam_elements.clone() {
+            let cells = cells_of(e);
+            assert_eq!(cells.len(), 1, "beam {e}");
+            let Element::Beam { ends, part, .. } = &fe.model.elements[e] else {
+                unreachable!()
+            };
+            let [a, b] = at_rest.lines[cells[0]];
+            assert!((Vector3::from(at_rest.points[a]) - ends[0]).norm() < 1e-15);
+            assert!((Vector3::from(at_rest.points[b]) - ends[1]).norm() < 1e-15);
+            assert_eq!(
+                snap.cell_part[hexes + cells[0]],
+                part_index(&sim, part.as_deref())
+            );
+            assert!(snap.cell_part[hexes + cells[0]] >= 0);
+        }
     }
 }

@@ -73,6 +73,10 @@ pub fn timeseries_table(r: &RunResult) -> Table {
         "drive_reaction_moment_nm"
     };
     t.push(moment_name, tr.moment.clone());
+    if tr.closed_loop.is_none() && !tr.element_moment.is_empty() {
+        // The open-loop runs' second measure, as the closed loop's moment is made.
+        t.push("elbow_element_moment_nm", tr.element_moment.clone());
+    }
     t.push("joint_spring_moment_nm", tr.joint_moment.clone());
     // The closed loop's elbow damper is the third part of the elbow moment.
     let damper = tr.closed_loop.as_ref().map(|c| c.damper_moment.clone());

@@ -4,6 +4,7 @@
 //! in closed form.
 
 use super::Trace;
+use crate::arm::ArmModel;
 
 /// Linear interpolation of `y` at the first crossing of `x = x0` by the samples
 /// (`x` need not be monotonic elsewhere).
@@ -161,6 +162,21 @@ pub fn rate_dependent_moment(curve: &[(f64, f64, f64, f64)]) -> f64 {
         .iter()
         .map(|c| 0.5 * (c.2 - c.3).abs())
         .fold(0.0, f64::max)
+}
+
+/// Σ_i F_i(t_k)·r_i(θ_k) at every sample k: the muscles' moment about the elbow
+/// from their axial forces (`muscle_force[i][k]`) and the arm model's moment arms
+/// at the sampled angles [N m], flexion positive.
+pub(crate) fn muscle_moment(arm: &ArmModel, muscle_force: &[Vec<f64>], angle: &[f64]) -> Vec<f64> {
+    (0..angle.len())
+        .map(|k| {
+            muscle_force
+                .iter()
+                .enumerate()
+                .map(|(i, f)| f[k] * arm.moment_arm(i, angle[k]))
+                .sum()
+        })
+        .collect()
 }
 
 #[cfg(test)]

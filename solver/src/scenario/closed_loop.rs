@@ -16,14 +16,14 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Map, Value};
 
+use super::analysis::muscle_moment;
 use super::table3::{ClosedLoopLoad, ElbowJoint, Gains, Kind, LowerArm};
-use super::{lookup, round, RunResult, ScenarioError, Trace};
+use super::{lookup, round, run_output, RunResult, ScenarioError, Trace};
 use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, VolunteerRig};
 use crate::arm::ArmModel;
 use crate::cosim::master::{
     self, ClosedLoopTrace, ControllerLink, InProcessController, LinkInputs, MasterOptions,
 };
-use crate::report::mesh::PeriodicMeshWriter;
 
 /// docs/model.md §4.3 / paper text: 5 % extensor co-contraction in 26–34.
 pub const EXTENSOR_COCONTRACTION: f64 = 0.05;
@@ -382,29 +382,8 @@ pub fn run_with(
             ..FeArmOptions::default()
         },
     )?;
-    let mut mesh = match (&opts.mesh, &fe.deformable) {
-        (Some((dir, every)), Some(d)) => Some(
-            PeriodicMeshWriter::new(
-                dir,
-                *every,
-                d.tissue_nodes.clone().collect(),
-                d.tissue_elements.clone(),
-            )
-            .map_err(|e| ScenarioError::Options(format!("mesh files: {e}")))?,
-        ),
-        _ => None,
-    };
-    let bar = if opts.progress {
-        let bar = indicatif::ProgressBar::new((stop * 1e3).round() as u64);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} ms simulated, {eta} left",
-        ) {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        bar
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let mut mesh = run_output::mesh_writer(&fe, opts.mesh.as_ref())?;
+    let bar = run_output::simulated_time_bar(stop, opts.progress);
     let tr = master::run_observed(
         &fe,
         link.as_mut(),
@@ -415,7 +394,7 @@ pub fn run_with(
             profile: opts.profile,
         },
         &mut |sim| {
-            bar.set_position((sim.time() * 1e3).round() as u64);
+            run_output::show_time(&bar, sim);
             match mesh.as_mut() {
                 Some(w) => w.observe(sim).map_err(|e| e.to_string()),
                 None => Ok(()),
@@ -461,27 +440,21 @@ pub fn run_with(
 /// Σ F_i·r_i(θ) of the muscles (moment arms from the arm model) plus the joint
 /// spring's moment and the elbow damper's −D·θ̇.
 fn to_trace(arm: &ArmModel, elbow_damping: f64, tr: ClosedLoopTrace) -> Trace {
-    let muscle_moment: Vec<f64> = (0..tr.time.len())
-        .map(|k| {
-            tr.muscle_force
-                .iter()
-                .enumerate()
-                .map(|(i, f)| f[k] * arm.moment_arm(i, tr.angle[k]))
-                .sum()
-        })
-        .collect();
+    let muscle_moment = muscle_moment(arm, &tr.muscle_force, &tr.angle);
     let damper_moment: Vec<f64> = tr
         .angular_velocity
         .iter()
         .map(|w| -elbow_damping * w)
         .collect();
+    let moment: Vec<f64> = muscle_moment
+        .iter()
+        .zip(&tr.joint_moment)
+        .zip(&damper_moment)
+        .map(|((m, j), d)| m + j + d)
+        .collect();
     Trace {
-        moment: muscle_moment
-            .iter()
-            .zip(&tr.joint_moment)
-            .zip(&damper_moment)
-            .map(|((m, j), d)| m + j + d)
-            .collect(),
+        element_moment: moment.clone(),
+        moment,
         time: tr.time,
         moment_angle: tr.angle.clone(),
         angle: tr.angle,
@@ -501,6 +474,7 @@ fn to_trace(arm: &ArmModel, elbow_damping: f64, tr: ClosedLoopTrace) -> Trace {
             rig_spring_force: tr.rig_spring_force,
             damper_moment,
         }),
+        stopped: tr.stopped,
     }
 }
 

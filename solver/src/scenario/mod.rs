@@ -31,6 +31,7 @@ pub mod oscillation;
 mod passive;
 mod prescribed;
 pub mod profile;
+mod run_output;
 pub mod table3;
 
 use serde_json::{json, Map, Value};
@@ -124,6 +125,13 @@ pub struct RunOptions {
     /// The lower arm instead of Table 3's (None: the table's, rigid for 1–25 and
     /// 29–32, deformable for 26, 27 and 33).
     pub lower_arm: Option<LowerArm>,
+    /// Mesh files of a deformable lower arm, open loop or closed: the folder and the
+    /// interval [s] (`report::mesh`; nothing for the rigid arm). A closed-loop row
+    /// takes this, or else `closed_loop.mesh`.
+    pub mesh: Option<(std::path::PathBuf, f64)>,
+    /// Show a bar of the simulated time on stderr (`armsim run`), open loop or
+    /// closed (a closed-loop row also shows it if `closed_loop.progress`).
+    pub progress: bool,
 }
 
 impl Default for RunOptions {
@@ -134,6 +142,8 @@ impl Default for RunOptions {
             duration_scale: 1.0,
             closed_loop: ClosedLoopOptions::default(),
             lower_arm: None,
+            mesh: None,
+            progress: false,
         }
     }
 }
@@ -168,6 +178,16 @@ pub struct Trace {
     pub wall_time_s: f64,
     /// Largest energy-balance drift reported by the engine during the run.
     pub max_energy_drift: f64,
+    /// The elbow moment as the sum of its elements [N m]: Σ F_i·r_i(θ) of the
+    /// muscles (moment arms from the arm model) plus the joint spring's moment (and
+    /// in the closed loop the damper's). In the closed loop it is `moment`; in the
+    /// prescribed runs it is the second measure beside the drive's reaction, which
+    /// on the deformable lower arm also holds what the flesh across the elbow (the
+    /// sleeve) exerts and what the flesh's lag behind the driven patch adds.
+    pub element_moment: Vec<f64>,
+    /// Why an open-loop run stopped before its end, if it did (the FE model failed:
+    /// an inverted element, a non-finite state); the samples above run up to there.
+    pub stopped: Option<crate::cosim::master::Stopped>,
     /// The controller's side of a closed-loop run.
     pub closed_loop: Option<ClosedLoopColumns>,
 }
@@ -236,6 +256,13 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
     summary.insert("id".into(), json!(id));
     summary.insert("load_case".into(), json!(sim.load_case));
     summary.insert("duration_s".into(), json!(duration));
+    if !matches!(sim.kind, Kind::ClosedLoop { .. }) {
+        // The open-loop rows run on the rigid lower arm unless told otherwise.
+        summary.insert(
+            "lower_arm".into(),
+            json!(opts.lower_arm.unwrap_or(LowerArm::Rigid)),
+        );
+    }
     let trace = match sim.kind {
         Kind::ClosedLoop { .. } => {
             let scenario = ClosedLoopScenario::table3(id)?;
@@ -247,6 +274,8 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
                         .unwrap_or(scenario.duration_s * opts.duration_scale),
                 ),
                 lower_arm: opts.lower_arm.or(opts.closed_loop.lower_arm),
+                mesh: opts.mesh.clone().or_else(|| opts.closed_loop.mesh.clone()),
+                progress: opts.progress || opts.closed_loop.progress,
                 ..opts.closed_loop.clone()
             };
             return closed_loop::run(arm, &scenario, &cl);
@@ -267,15 +296,23 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
     summary.insert("wall_time_s".into(), round(trace.wall_time_s, 4));
     summary.insert("dt_s".into(), json!(opts.dt));
     summary.insert("max_energy_drift".into(), json!(trace.max_energy_drift));
-    // An open-loop run that fails returns the error (there is no partial history).
-    summary.insert("complete".into(), json!(true));
+    // A run the FE model ended early keeps the samples up to there (its figures of
+    // merit are of that part only) and says so.
+    summary.insert("complete".into(), json!(trace.stopped.is_none()));
+    if let Some(st) = &trace.stopped {
+        summary.insert("stopped_at_s".into(), json!(st.time));
+        summary.insert("stopped_by".into(), json!(st.message));
+    }
     Ok(RunResult {
         id,
         load_case: sim.load_case.to_string(),
         kind: sim.kind,
         muscle_names: arm.muscles().iter().map(|m| m.name.clone()).collect(),
+        stopped: trace
+            .stopped
+            .as_ref()
+            .map(|st| format!("stopped early: {}", st.message)),
         trace,
         summary,
-        stopped: None,
     })
 }

@@ -42,6 +42,38 @@ pub(super) fn run(
     let qs: Vec<(f64, f64)> = curve.iter().map(|c| (c.0, c.1)).collect();
     summary.insert("muscle_damping".into(), json!(muscle_damping));
     summary.insert("turn_angle_deg".into(), json!(turn_deg));
+    // The same fit of the second measure, the muscles' and the joint spring's
+    // moments summed: on the rigid lower arm it repeats the drive's (the two
+    // measures agree); on the deformable one the difference is what the flesh adds
+    // (the sleeve across the elbow, the flesh lagging the driven patch).
+    let by_elements = Trace {
+        moment: tr.element_moment.clone(),
+        moment_angle: tr.angle.clone(),
+        ..tr.clone()
+    };
+    let qs_elements: Vec<(f64, f64)> = quasi_static_curve(&by_elements)
+        .iter()
+        .map(|c| (c.0, c.1))
+        .collect();
+    // Fitted over the drive's window (the curves share their grid of whole degrees).
+    let elements = neutral_and_stiffness(&qs).and_then(|drive| {
+        let near: Vec<(f64, f64)> = qs_elements
+            .iter()
+            .copied()
+            .filter(|p| drive.window_deg.contains(&p.0))
+            .collect();
+        fit_line(&near).map(|(slope_per_deg, _)| (drive, -slope_per_deg.to_degrees()))
+    });
+    if let Some((drive, elements)) = elements {
+        summary.insert(
+            "passive_stiffness_elements_nm_per_rad".into(),
+            round(elements, 4),
+        );
+        summary.insert(
+            "passive_stiffness_drive_minus_elements_nm_per_rad".into(),
+            round(drive.stiffness - elements, 4),
+        );
+    }
     if let Some(fit) = neutral_and_stiffness(&qs) {
         let (neutral, k, at) = (fit.neutral_deg, fit.stiffness, fit.at_deg);
         summary.insert(

@@ -1,12 +1,17 @@
 //! The open-loop driver: the FE arm with its lower arm following a prescribed
 //! rotation, group activations set once per sample, and the elbow moment read from
-//! the drive's reaction (the formula is in the module doc of [`super`]).
+//! the drive's reaction (the formula is in the module doc of [`super`]) and, as a
+//! second measure, summed from the muscles and the joint spring. A deformable lower
+//! arm writes its mesh series if asked; an FE failure ends the run with the samples
+//! so far.
 
 use std::time::Instant;
 
-use super::{LowerArm, Profile, RunOptions, ScenarioError, Schedule, Trace};
+use super::analysis::muscle_moment;
+use super::{run_output, LowerArm, Profile, RunOptions, ScenarioError, Schedule, Trace};
 use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, ELBOW_JOINT, LOWER_ARM_BODY};
 use crate::arm::ArmModel;
+use crate::cosim::master::Stopped;
 use crate::fe::curve::{Curve, Extrapolation};
 use crate::fe::{SimError, Simulation};
 
@@ -88,6 +93,14 @@ pub fn run_prescribed(
         (fe_model::FLEXOR_MATERIAL, 0usize),
         (fe_model::EXTENSOR_MATERIAL, 1usize),
     ];
+    let mesh_err = |e: crate::report::mesh::MeshError| {
+        ScenarioError::Options(format!("simulation {id}: mesh files: {e}"))
+    };
+    let mut mesh = run_output::mesh_writer(&fe, opts.mesh.as_ref())?;
+    if let Some(w) = mesh.as_mut() {
+        w.observe(&mut sim).map_err(mesh_err)?;
+    }
+    let bar = run_output::simulated_time_bar(duration, opts.progress);
     for k in 1..=n_samples {
         let t_prev = (k - 1) as f64 * opts.sample_interval;
         let t = k as f64 * opts.sample_interval;
@@ -97,7 +110,22 @@ pub fn run_prescribed(
             let a = if i == 0 { a_f } else { a_e };
             sim.set_group_activation(name, a).map_err(sim_err)?;
         }
-        sim.advance(t).map_err(sim_err)?;
+        if let Err(e) = sim.advance(t) {
+            // A numerical failure of the model (an inverted element, a non-finite
+            // state): keep the samples so far, if there are any to analyse.
+            if tr.time.len() < 2 {
+                return Err(sim_err(e));
+            }
+            tr.stopped = Some(Stopped {
+                time: sim.time(),
+                message: e.to_string(),
+            });
+            break;
+        }
+        run_output::show_time(&bar, &sim);
+        if let Some(w) = mesh.as_mut() {
+            w.observe(&mut sim).map_err(mesh_err)?;
+        }
         let body = sim.body(LOWER_ARM_BODY).ok_or(ScenarioError::Sim {
             id,
             source: SimError::NoSuch {
@@ -124,6 +152,13 @@ pub fn run_prescribed(
         }
         tr.max_energy_drift = tr.max_energy_drift.max(sim.energies().drift);
     }
+    bar.finish_and_clear();
+    let muscles = muscle_moment(arm, &tr.muscle_force, &tr.angle);
+    tr.element_moment = muscles
+        .iter()
+        .zip(&tr.joint_moment)
+        .map(|(m, j)| m + j)
+        .collect();
     tr.steps = sim.steps();
     tr.wall_time_s = started.elapsed().as_secs_f64();
     Ok(tr)
