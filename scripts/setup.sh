@@ -2,7 +2,7 @@
 # Installs what building and testing need, idempotently:
 #   - libclang (bindgen, used by the fmi-sys crate to read the official FMI 2.0 headers)
 #   - the shared libpython of a Debian system python3 (pythonfmu's FMUs in the tests), if missing
-#   - .venv with FMPy, pytest, pythonfmu, numpy and matplotlib (tests/python/requirements.txt)
+#   - .venv with FMPy, pytest, pythonfmu, numpy, matplotlib and meshio (tests/python/requirements.txt)
 # Sourced by scripts/test.sh and scripts/run.sh; safe to run on its own.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."

@@ -251,3 +251,64 @@ fn a_short_closed_loop_run_on_the_deformable_arm_holds_and_writes_its_mesh() {
     let pvd = std::fs::read_to_string(mesh.join("mesh.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), 3, "{pvd}");
 }
+
+#[test]
+fn a_scenario_file_sets_the_generators_parameters() {
+    // `deformable_arm` in a scenario file reaches the generator: without the sleeve
+    // (`sleeve_length` 0) and with a coarser cross-section (6 × 6 instead of 8 × 8)
+    // the mesh files hold 6·6·28 hexahedra (the layers are unchanged: 28 of ≈ 9.8 mm
+    // over the forearm's 275 mm) instead of the default's 8·8·28 + the sleeve's 144.
+    // A parameter the generator does not know, or one given for the rigid arm, is an
+    // error naming the field.
+    use solver::scenario::ClosedLoopScenario;
+    use vtkio::model::{CellType, DataSet, Piece, Vtk};
+    let arm = ArmModel::bundled().unwrap();
+    let hexes_of = |json: &str| -> Result<usize, String> {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("s.json");
+        std::fs::write(&file, json).unwrap();
+        let s = ClosedLoopScenario::from_json_file(&file).map_err(|e| e.to_string())?;
+        let mesh = dir.path().join("mesh");
+        let r = scenario::closed_loop::run(
+            &arm,
+            &s,
+            &ClosedLoopOptions {
+                stop: Some(0.002),
+                mesh: Some((mesh.clone(), 0.01)),
+                ..ClosedLoopOptions::default()
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        assert_eq!(r.summary["lower_arm"], "deformable");
+        let vtk = Vtk::import(mesh.join("mesh_00000.vtu")).unwrap();
+        let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+            panic!("not an unstructured grid")
+        };
+        let Piece::Inline(piece) = &pieces[0] else {
+            panic!("not inline")
+        };
+        Ok(piece
+            .cells
+            .types
+            .iter()
+            .filter(|&&t| t == CellType::Hexahedron)
+            .count())
+    };
+    let base = r#"{"load_case": "gravity", "duration_s": 0.01, "load": "gravity",
+        "gains": {"kp": 34, "ki": 97, "kd": 1.5}, "lower_arm": "LOWER""#;
+    let file = |lower: &str, extra: &str| format!("{}{extra}}}", base.replace("LOWER", lower));
+    assert_eq!(hexes_of(&file("deformable", "")).unwrap(), 8 * 8 * 28 + 144);
+    let coarse = r#", "deformable_arm": {"sleeve_length": 0.0, "cross_section_divisions": 6}"#;
+    assert_eq!(hexes_of(&file("deformable", coarse)).unwrap(), 6 * 6 * 28);
+    let err = hexes_of(&file(
+        "deformable",
+        r#", "deformable_arm": {"mesh_size": 1}"#,
+    ))
+    .unwrap_err();
+    assert!(err.contains("s.json") && err.contains("mesh_size"), "{err}");
+    let err = hexes_of(&file("rigid", coarse)).unwrap_err();
+    assert!(
+        err.contains("deformable_arm") && err.contains("rigid"),
+        "{err}"
+    );
+}

@@ -19,7 +19,8 @@ use serde_json::{json, Map, Value};
 use super::analysis::muscle_moment;
 use super::table3::{ClosedLoopLoad, ElbowJoint, Gains, Kind, LowerArm};
 use super::{lookup, round, run_output, RunResult, ScenarioError, Trace};
-use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, VolunteerRig};
+use crate::arm::deformable::DeformableArmParams;
+use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, LowerArmModel, VolunteerRig};
 use crate::arm::ArmModel;
 use crate::cosim::master::{
     self, ClosedLoopTrace, ControllerLink, InProcessController, LinkInputs, MasterOptions,
@@ -90,6 +91,12 @@ pub struct ClosedLoopScenario {
     pub pulse_duration_s: f64,
     #[serde(default = "default_pulse_start")]
     pub pulse_start_s: f64,
+    /// The deformable lower arm's generator parameters (`DeformableArmParams`,
+    /// docs/deformable-arm.md §8; fields left out keep their defaults), e.g. a finer
+    /// mesh: `{"cross_section_divisions": 16, "layer_spacing": 0.005}`. Only with
+    /// the deformable lower arm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deformable_arm: Option<DeformableArmParams>,
 }
 
 fn default_cocontraction() -> f64 {
@@ -165,6 +172,7 @@ impl ClosedLoopScenario {
                 ELBOW_DAMPER_NMS_PER_RAD
             },
             reference_deg: None,
+            deformable_arm: None,
             pulse_peak_n: default_pulse_peak(),
             pulse_duration_s: default_pulse_duration(),
             pulse_start_s: PULSE_START_S,
@@ -191,6 +199,13 @@ impl ClosedLoopScenario {
 
     /// Checks the values a user can get wrong; the message names the field.
     pub fn validate(&self) -> Result<(), String> {
+        if self.deformable_arm.is_some() && self.lower_arm != LowerArm::Deformable {
+            return Err(format!(
+                "deformable_arm: the generator's parameters are for the deformable lower arm, \
+                 but lower_arm is {}",
+                self.lower_arm.name()
+            ));
+        }
         let positive = [
             ("duration_s", self.duration_s),
             ("pulse_duration_s", self.pulse_duration_s),
@@ -378,7 +393,10 @@ pub fn run_with(
             extensor_activation: out0.extensor_activation,
             elbow_damping: s.elbow_damping_nms_per_rad,
             dt_max: opts.fe_dt,
-            lower_arm: s.lower_arm.fe_model(),
+            lower_arm: match &s.deformable_arm {
+                Some(p) => LowerArmModel::Deformable(Box::new(p.clone())),
+                None => s.lower_arm.fe_model(),
+            },
             ..FeArmOptions::default()
         },
     )?;
@@ -511,6 +529,9 @@ fn summarize(
         m.insert("stopped_by".into(), json!(st.message));
     }
     m.insert("lower_arm".into(), json!(s.lower_arm));
+    if let Some(p) = &s.deformable_arm {
+        m.insert("deformable_arm".into(), json!(p));
+    }
     m.insert("elbow_joint".into(), json!(s.elbow_joint));
     m.insert("hand_mass".into(), json!(s.hand_mass));
     m.insert("controller".into(), json!(link));
