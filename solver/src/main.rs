@@ -17,7 +17,7 @@ use solver::arm::fe_model::{
 };
 use solver::arm::{ArmModel, MuscleGroup};
 use solver::fe::Simulation;
-use solver::report;
+use solver::report::{self, compare};
 use solver::scenario::closed_loop::ELBOW_DAMPER_NMS_PER_RAD;
 use solver::scenario::{
     self, ClosedLoopOptions, ClosedLoopScenario, ControllerChoice, Gains, Kind, LowerArm,
@@ -72,8 +72,9 @@ enum Command {
     /// Run several simulations in parallel and write <out>/report.md with figures.
     Matrix {
         /// Simulations to run: a list of ids and ranges, e.g. `1-25` or `1,5-13,20`; the
-        /// default is every implemented one (28, 33 and 34 need later models).
-        #[arg(long, value_name = "LIST", default_value = "1-27,29-32")]
+        /// default is every implemented one (28 and 34 need the contact elbow; 26, 27
+        /// and 33 run the deformable lower arm, minutes each).
+        #[arg(long, value_name = "LIST", default_value = "1-27,29-33")]
         sims: String,
         /// Worker threads (default: the number of cores).
         #[arg(long, value_name = "N")]
@@ -92,6 +93,62 @@ enum Command {
     /// the tissue's share (deformable − rigid). Writes <out>/oscillation.json and
     /// <out>/oscillation_traces.csv.
     Oscillate(OscillateArgs),
+    /// Compare the elbow angle of two result folders (e.g. 33 against 32): each run's
+    /// peak and final angle, the lag of B behind A and the RMS difference, and an
+    /// overlay plot (docs/armsim.md, "armsim compare").
+    Compare(CompareArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct CompareArgs {
+    /// Result folder A (`<out>/sim<id>/`, with timeseries.csv).
+    a: PathBuf,
+    /// Result folder B, sampled at the same times as A.
+    b: PathBuf,
+    /// Names of A and B in the output, as A,B (default: the folder names).
+    #[arg(long, value_name = "A,B")]
+    labels: Option<String>,
+    /// The overlay plot to write.
+    #[arg(long, value_name = "FILE.png", default_value = "overlay.png")]
+    out: PathBuf,
+    /// Title of the overlay plot.
+    #[arg(long)]
+    title: Option<String>,
+}
+
+fn cmd_compare(args: &CompareArgs) -> Result<(), String> {
+    let folder = |p: &Path| {
+        p.file_name().map_or(p.display().to_string(), |n| {
+            n.to_string_lossy().into_owned()
+        })
+    };
+    let (la, lb) = match &args.labels {
+        Some(l) => match l.split_once(',') {
+            Some((a, b)) if !a.is_empty() && !b.is_empty() && !b.contains(',') => {
+                (a.to_string(), b.to_string())
+            }
+            _ => return Err(format!("--labels {l:?}: give two names, A,B")),
+        },
+        None => (folder(&args.a), folder(&args.b)),
+    };
+    let a = compare::read_run_dir(&args.a, &la).map_err(|e| e.to_string())?;
+    let b = compare::read_run_dir(&args.b, &lb).map_err(|e| e.to_string())?;
+    let c = compare::compare(&a, &b)?;
+    println!(
+        "{}",
+        compare::ComparisonText {
+            a: &a,
+            b: &b,
+            c: &c
+        }
+    );
+    let title = args
+        .title
+        .clone()
+        .unwrap_or_else(|| format!("{lb} against {la}"));
+    compare::write_overlay(&args.out, &title, &a, &b).map_err(|e| e.to_string())?;
+    println!("wrote {}", args.out.display());
+    Ok(())
 }
 
 #[derive(clap::Args, Debug)]
@@ -1109,6 +1166,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         // Any FMU on its own: no arm needed.
         Command::Simulate(args) => cmd_simulate(args),
+        Command::Compare(args) => cmd_compare(args),
         command => load_arm(cli.arm.as_deref()).and_then(|arm| match command {
             Command::Model { lower_arm } => model_json(&arm, *lower_arm)
                 .and_then(|v| serde_json::to_string_pretty(&v).map_err(|e| e.to_string()))
@@ -1122,7 +1180,7 @@ fn main() -> ExitCode {
                 common,
             } => cmd_matrix(&arm, sims, *jobs, *quiet, common),
             Command::Oscillate(args) => cmd_oscillate(&arm, args),
-            Command::Simulate(_) => unreachable!("handled above"),
+            Command::Simulate(_) | Command::Compare(_) => unreachable!("handled above"),
         }),
     };
     match result {

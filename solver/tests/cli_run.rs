@@ -299,3 +299,117 @@ fn an_open_loop_run_the_flesh_cannot_follow_keeps_its_samples_and_mesh_files() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn compare_prints_the_figures_of_two_folders_and_draws_their_overlay() {
+    // Two hand-made result folders: A a damped swing from 0.1 s, 88 + e^{−τ/0.2}
+    // sin(4πτ) (τ = t − 0.1), B the same swing 12 ms later and 0.5° higher, whose
+    // summary says it stopped early. Expected: A's peak at the closed form's first
+    // maximum, tan(4πτ) = 4π·0.2, and its value there; B's 12 ms later and 0.5° up
+    // (|θ − θ(0)| is measured from each run's own start); the lag +12 ms (a delayed
+    // copy, offset removed with the mean); the rms of B − A summed here.
+    let d = tmp("compare");
+    let swing = |t: f64| {
+        let tau = t - 0.1;
+        if tau < 0.0 {
+            88.0
+        } else {
+            88.0 + (-tau / 0.2).exp() * (4.0 * std::f64::consts::PI * tau).sin()
+        }
+    };
+    let write = |name: &str, theta: &dyn Fn(f64) -> f64, stopped: bool| {
+        let dir = d.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut csv = String::from("time_s,elbow_angle_deg,other\n");
+        for k in 0..=1000 {
+            let t = k as f64 * 1e-3;
+            csv.push_str(&format!("{t},{},0\n", theta(t)));
+        }
+        std::fs::write(dir.join("timeseries.csv"), csv).unwrap();
+        let summary = if stopped {
+            r#"{"complete": false, "stopped_by": "element 7 (part tissue): inverted"}"#
+        } else {
+            r#"{"complete": true}"#
+        };
+        std::fs::write(dir.join("summary.json"), summary).unwrap();
+        dir
+    };
+    let delayed = |t: f64| swing(t - 0.012) + 0.5;
+    let a = write("a", &swing, false);
+    let b = write("b", &delayed, true);
+    let png = d.join("overlay.png");
+    let o = armsim(&[
+        "compare",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--labels",
+        "A,B",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(
+        o.status.success(),
+        "{out} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // "<label>: peak <deg>° at <s> s, final <deg>°"
+    let figures = |label: &str| -> (f64, f64, f64) {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(&format!("{label}: peak ")))
+            .unwrap_or_else(|| panic!("no line for {label} in {out}"));
+        let nums: Vec<f64> = line
+            .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+            .filter_map(|w| w.parse().ok())
+            .collect();
+        (nums[0], nums[1], nums[2])
+    };
+    let tau = (4.0 * std::f64::consts::PI * 0.2).atan() / (4.0 * std::f64::consts::PI);
+    let (pa, ta, fa) = figures("A");
+    assert!(
+        (ta - (0.1 + tau)).abs() <= 5e-4 + 1e-9,
+        "{ta} vs {}",
+        0.1 + tau
+    );
+    assert!((pa - swing(0.1 + tau)).abs() < 2e-3, "{pa}");
+    assert!((fa - swing(1.0)).abs() < 1e-3, "{fa}");
+    let (pb, tb, _) = figures("B");
+    assert!(
+        (tb - ta - 0.012).abs() < 1e-9 && (pb - pa - 0.5).abs() < 1e-3,
+        "{tb} {pb}"
+    );
+    assert!(out.contains("(incomplete: element 7"), "{out}");
+    let rms = ((0..=1000)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            (delayed(t) - swing(t)).powi(2)
+        })
+        .sum::<f64>()
+        / 1001.0)
+        .sqrt();
+    assert!(
+        out.contains(&format!("lag +12 ms, rms {rms:.3}°")),
+        "{out} (rms {rms:.3})"
+    );
+    assert!(is_png(&png));
+    // A folder without the angle column, and labels that are not two names.
+    std::fs::write(a.join("timeseries.csv"), "time_s,x\n0,1\n").unwrap();
+    let o = armsim(&["compare", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("timeseries.csv") && err.contains("no column elbow_angle_deg"),
+        "{err}"
+    );
+    let o = armsim(&[
+        "compare",
+        b.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--labels",
+        "one",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--labels \"one\""));
+    let _ = std::fs::remove_dir_all(&d);
+}

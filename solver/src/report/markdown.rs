@@ -6,6 +6,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
+use super::compare;
 use super::plot::{self, Plot, Series};
 use super::ReportError;
 use crate::arm::MuscleGroup;
@@ -46,7 +47,8 @@ pub fn write_report(
     let _ = writeln!(md, "# armsim: simulations of Table 3\n");
     let _ = writeln!(
         md,
-        "Simulations on the FE arm (rigid lower arm, revolute elbow, 12 Hill muscles), \
+        "Simulations on the FE arm (revolute elbow, 12 Hill muscles; the rigid lower arm, or the \
+         deformable one where a run says so: 26, 27 and 33 by default), \
          written by `armsim matrix`. Per simulation: `sim<id>/timeseries.csv`, `summary.json`, `plot.png`. \
          Definitions: `docs/armsim.md`.\n"
     );
@@ -365,6 +367,7 @@ pub fn write_report(
         );
     }
     closed_loop_section(&mut md, out, results)?;
+    deformable_against_rigid_section(&mut md, out, results)?;
     Ok(crate::io::write_atomic(
         out.join("report.md"),
         md.as_bytes(),
@@ -402,7 +405,7 @@ fn closed_loop_section(
     plot::write_png(
         &out.join("closed_loop_angles.png"),
         &Plot {
-            title: "closed loop: elbow angle (sims 26–32)".into(),
+            title: "closed loop: elbow angle (sims 26–33)".into(),
             x_label: "time [s]".into(),
             y_label: "elbow flexion angle [deg]".into(),
             series,
@@ -410,7 +413,7 @@ fn closed_loop_section(
     )?;
     let _ = writeln!(
         md,
-        "## Closed loop (simulations 26–32)\n\nThe FE arm as FMI master of the controller (docs/closed-loop.md). \
+        "## Closed loop (simulations 26–33)\n\nThe FE arm as FMI master of the controller (docs/closed-loop.md). \
          Paper = Table 3's setup; run = what this project ran. **The elbow damper is not in the paper's model**: \
          it stands in for a damping source the rigid lower arm lacks and is sized for stability \
          (docs/closed-loop.md §3); runs without feedback have none.\n\n![closed loop](closed_loop_angles.png)\n"
@@ -480,4 +483,143 @@ fn closed_loop_section(
     }
     md.push('\n');
     Ok(())
+}
+
+/// Simulation 33 (the deformable lower arm) against 32 (the rigid one, the same rig
+/// and gains), when the matrix ran both: `compare`'s figures, the FE time of each
+/// and their ratio, and the overlay.
+fn deformable_against_rigid_section(
+    md: &mut String,
+    out: &Path,
+    results: &[RunResult],
+) -> Result<(), ReportError> {
+    let find = |id: u32| {
+        results
+            .iter()
+            .find(|r| r.id == id && r.trace.time.len() > 1)
+    };
+    let (Some(r32), Some(r33)) = (find(32), find(33)) else {
+        return Ok(());
+    };
+    let trace = |r: &RunResult| compare::AngleTrace {
+        label: format!(
+            "{} ({})",
+            r.id,
+            r.summary
+                .get("lower_arm")
+                .and_then(Value::as_str)
+                .unwrap_or("?")
+        ),
+        time: r.trace.time.clone(),
+        angle_deg: r.trace.angle.iter().map(|a| a.to_degrees()).collect(),
+        stopped_by: r.stopped.clone(),
+    };
+    let (a, b) = (trace(r32), trace(r33));
+    let c = compare::compare(&a, &b).map_err(|message| ReportError::Data {
+        path: out.join("report.md").display().to_string(),
+        message,
+    })?;
+    compare::write_overlay(
+        &out.join("sim33_vs_sim32.png"),
+        "simulation 33 against 32",
+        &a,
+        &b,
+    )?;
+    let fe = |r: &RunResult| num(r, "fe_time_s");
+    let ratio = match (fe(r33), fe(r32)) {
+        (Some(x), Some(y)) if y > 0.0 => format!("{:.0}", x / y),
+        _ => "—".into(),
+    };
+    let _ = writeln!(
+        md,
+        "### 33 against 32: the deformable lower arm in the pulse test\n\n\
+         Same rig, gains and damper; 33's lower arm is the FE forearm (docs/deformable-arm.md). \
+         Lag: the shift of 33 against 32 that best correlates the two angle traces from 32's peak on \
+         (docs/armsim.md, `armsim compare`). FE times are of this matrix's runs, which shared the cores.\n\n\
+         ![33 against 32](sim33_vs_sim32.png)\n\n\
+         | | {} | {} |\n|---|---|---|\n\
+         | peak (°) at (s) | {:.3} at {:.3} | {:.3} at {:.3} |\n\
+         | final (°) | {:.3} | {:.3} |\n\
+         | FE time (s) | {} | {} |\n\n\
+         Lag of 33 behind 32: **{:+.0} ms**; RMS difference {:.3}°; FE time ratio 33 / 32: {ratio}.\n",
+        a.label,
+        b.label,
+        c.a.peak_deg,
+        c.a.time_of_peak_s,
+        c.b.peak_deg,
+        c.b.time_of_peak_s,
+        c.a.final_deg,
+        c.b.final_deg,
+        fmt(fe(r32), 3),
+        fmt(fe(r33), 1),
+        1e3 * c.lag_s,
+        c.rms_deg,
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{lookup, Trace};
+    use serde_json::json;
+
+    /// A closed-loop result of Table 3 row `id` whose angle is `angle(t)` [deg] every
+    /// 1 ms for 2 s, with the summary keys the report reads.
+    fn result(id: u32, lower_arm: &str, fe_time_s: f64, angle: impl Fn(f64) -> f64) -> RunResult {
+        let time: Vec<f64> = (0..=2000).map(|k| k as f64 * 1e-3).collect();
+        let angle: Vec<f64> = time.iter().map(|&t| angle(t).to_radians()).collect();
+        let summary = json!({"id": id, "lower_arm": lower_arm, "fe_time_s": fe_time_s});
+        RunResult {
+            id,
+            load_case: "pulse".into(),
+            kind: lookup(id).unwrap().kind,
+            muscle_names: Vec::new(),
+            trace: Trace {
+                time,
+                angle,
+                ..Trace::default()
+            },
+            summary: summary.as_object().unwrap().clone(),
+            stopped: None,
+        }
+    }
+
+    #[test]
+    fn the_report_sets_33_beside_32_with_their_lag_and_fe_time_ratio() {
+        // 33's trace is 32's 25 ms later: the report must give that lag (the
+        // definition's exact answer for a delayed copy), the peaks of the closed
+        // form, the FE time ratio 50 / 2 = 25, and the overlay beside the report.
+        let swing = |t: f64| {
+            if t < 0.1 {
+                88.0
+            } else {
+                88.0 + 1.8
+                    * (-(t - 0.1) / 0.5).exp()
+                    * (std::f64::consts::TAU * 3.2 * (t - 0.1)).sin()
+            }
+        };
+        let results = [
+            result(32, "rigid", 2.0, swing),
+            result(33, "deformable", 50.0, |t| swing(t - 0.025)),
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        write_report(dir.path(), &results, &[], 1.0, 1).unwrap();
+        let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+        let section = &md[md
+            .find("### 33 against 32")
+            .expect("no 33 against 32 section")..];
+        assert!(
+            section.contains("| | 32 (rigid) | 33 (deformable) |"),
+            "{section}"
+        );
+        assert!(section.contains("**+25 ms**"), "{section}");
+        assert!(section.contains("FE time ratio 33 / 32: 25"), "{section}");
+        assert!(dir.path().join("sim33_vs_sim32.png").is_file());
+        // Without 33 there is no such section.
+        let dir = tempfile::tempdir().unwrap();
+        write_report(dir.path(), &results[..1], &[], 1.0, 1).unwrap();
+        let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+        assert!(!md.contains("33 against 32"));
+    }
 }

@@ -6,6 +6,7 @@
 //! previous file (or none) — never a half-written one. (Named `report`, since
 //! `fe::output` is the engine's history recorder.)
 
+pub mod compare;
 pub mod markdown;
 pub mod mesh;
 pub mod plot;
