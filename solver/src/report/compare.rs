@@ -116,7 +116,10 @@ pub fn compare(a: &AngleTrace, b: &AngleTrace) -> Result<Comparison, String> {
             a.label, b.label, a.time[k], b.time[k]
         ));
     }
-    if !(dt > 0.0) || (1..n).any(|k| ((a.time[k] - a.time[k - 1]) - dt).abs() > 1e-6 * dt) {
+    if dt.is_nan()
+        || dt <= 0.0
+        || (1..n).any(|k| ((a.time[k] - a.time[k - 1]) - dt).abs() > 1e-6 * dt)
+    {
         return Err(format!("{}: the samples are not evenly spaced", a.label));
     }
     let (ta, xa, xb) = (&a.time[..n], &a.angle_deg[..n], &b.angle_deg[..n]);
