@@ -464,3 +464,64 @@ fn a_stop_time_between_macro_steps_ends_with_a_shorter_step() {
     .to_string();
     assert!(e.contains("at least one macro step"), "{e}");
 }
+
+#[test]
+fn the_damper_switches_off_when_told_and_the_moment_columns_add_up() {
+    // Sim 27 on the rigid arm, the 2.6 N m s/rad damper switched off at 0.3 s, against
+    // the same run with the damper throughout: identical samples up to the switch
+    // (the sample at 0.3 s was taken before it), different after. The moment's
+    // parts, against what each must be: the joint column is the spring alone,
+    // −0.6 (θ − 88°) inside 25°–130° (docs/model.md §6); the damper column −c·θ̇ up to
+    // the switch and 0 after; the elbow moment their sum with Σ F_i·r_i(θ).
+    let arm = arm();
+    let opts = ClosedLoopOptions {
+        stop: Some(0.6),
+        ..ClosedLoopOptions::default()
+    };
+    let on = run(27, &opts);
+    let s = ClosedLoopScenario {
+        elbow_damper_off_at_s: Some(0.3),
+        ..rigid(27)
+    };
+    let off = closed_loop::run(&arm, &s, &opts).unwrap();
+    assert_eq!(off.summary["elbow_damper_off_at_s"], 0.3);
+    assert!(off.summary["elbow_damper"]
+        .as_str()
+        .unwrap()
+        .contains("until 0.3 s"));
+    let t = &off.trace.time;
+    let k_switch = t.iter().position(|&x| (x - 0.3).abs() < 1e-9).unwrap();
+    assert_eq!(off.trace.angle[..=k_switch], on.trace.angle[..=k_switch]);
+    assert_ne!(
+        off.trace.angle[k_switch + 1..],
+        on.trace.angle[k_switch + 1..]
+    );
+    let damper = &off.trace.closed_loop.as_ref().unwrap().damper_moment;
+    for k in 0..t.len() {
+        let (th, w) = (off.trace.angle[k], off.trace.angular_velocity[k]);
+        let spring = -0.6 * (th - 88f64.to_radians());
+        assert!(
+            (off.trace.joint_moment[k] - spring).abs() < 1e-12,
+            "t {}",
+            t[k]
+        );
+        let c = if k <= k_switch {
+            ELBOW_DAMPER_NMS_PER_RAD
+        } else {
+            0.0
+        };
+        assert_eq!(damper[k], -c * w, "t {}", t[k]);
+        let muscles: f64 = (0..arm.muscles().len())
+            .map(|i| off.trace.muscle_force[i][k] * arm.moment_arm(i, th))
+            .sum();
+        let total = muscles + spring + damper[k];
+        assert!((off.trace.moment[k] - total).abs() < 1e-9, "t {}", t[k]);
+    }
+    // A switch time without a damper is an error naming the field.
+    let bad = ClosedLoopScenario {
+        elbow_damping_nms_per_rad: 0.0,
+        ..s
+    };
+    let e = closed_loop::run(&arm, &bad, &opts).unwrap_err().to_string();
+    assert!(e.contains("elbow_damper_off_at_s"), "{e}");
+}

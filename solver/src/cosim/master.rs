@@ -320,7 +320,8 @@ fn record(
     tr.time.push(t);
     tr.angle.push(joint.angle);
     tr.angular_velocity.push(joint.angular_velocity);
-    tr.joint_moment.push(-joint.moment);
+    // The spring alone: the damper's part is its own column (ClosedLoopColumns).
+    tr.joint_moment.push(-joint.spring_moment);
     tr.moment_demand.push(out.moment_demand);
     tr.flexor_activation.push(out.flexor_activation);
     tr.extensor_activation.push(out.extensor_activation);

@@ -122,6 +122,9 @@ pub struct JointReport {
     /// Resisting moment of the joint spring and damper, M(θ) + c·dθ/dt [N m]
     /// (the moment on B about the axis is minus this).
     pub moment: f64,
+    /// Its two parts: the spring's M(θ) and the damper's c·dθ/dt [N m].
+    pub spring_moment: f64,
+    pub damping_moment: f64,
     /// Constraint force on B [N] (penalty forces, summed).
     pub reaction_force: V3,
     /// Constraint moment on B about the joint point [N m] (penalty + spring + damper).
@@ -343,6 +346,8 @@ impl JointState {
             report.angle = theta;
             report.angular_velocity = rate;
             report.moment = m_spring + m_damp;
+            report.spring_moment = m_spring;
+            report.damping_moment = m_damp;
             report.reaction_moment -= axis * (m_spring + m_damp);
             // (body, elastic moment, damping moment) on B and the opposite on A.
             moments.push((Some(self.body_b), -axis * m_spring, -axis * m_damp));

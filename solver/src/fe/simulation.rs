@@ -284,6 +284,24 @@ impl Simulation {
 
     // ----- control from outside -------------------------------------------------
 
+    /// Sets the rotational damping [N m s/rad] of revolute joint `joint` from now on
+    /// (a damper switched off after a settling phase, for instance). The stable step
+    /// follows at the next step, which bounds it with the joint's damping.
+    pub fn set_joint_damping(&mut self, joint: usize, damping: f64) -> Result<(), SimError> {
+        if !(damping.is_finite() && damping >= 0.0) {
+            return Err(SimError::invalid(
+                format!("damping of joints[{joint}]"),
+                format!("{damping} must be >= 0"),
+            ));
+        }
+        let j = self.joints.get_mut(joint).ok_or(SimError::NoSuch {
+            what: "joint",
+            index: joint,
+        })?;
+        j.damping = damping;
+        self.forces_valid = false;
+        Ok(())
+    }
     /// Sets the activation N_a ∈ [0, 1] of one muscle element (model element index).
     pub fn set_activation(&mut self, element: usize, activation: f64) -> Result<(), SimError> {
         if !(0.0..=1.0).contains(&activation) {

@@ -43,9 +43,10 @@ pub const ELBOW_DAMPER_NMS_PER_RAD: f64 = 2.6;
 
 /// How a run shows its elbow damper beside every result (CLI line, plot, report):
 /// `None` when it has none.
-pub fn elbow_damper_label(damping_nms_per_rad: f64) -> Option<String> {
+pub fn elbow_damper_label(damping_nms_per_rad: f64, off_at_s: Option<f64>) -> Option<String> {
+    let until = off_at_s.map_or(String::new(), |t| format!(" until {t} s"));
     (damping_nms_per_rad > 0.0)
-        .then(|| format!("elbow damper {damping_nms_per_rad} N m s/rad (not in the paper)"))
+        .then(|| format!("elbow damper {damping_nms_per_rad} N m s/rad{until} (not in the paper)"))
 }
 
 /// The pulse starts at this time [s] (the posture is recorded before it).
@@ -81,6 +82,11 @@ pub struct ClosedLoopScenario {
     /// Linear elbow damping [N m s/rad] (see [`ELBOW_DAMPER_NMS_PER_RAD`]).
     #[serde(default = "default_elbow_damping")]
     pub elbow_damping_nms_per_rad: f64,
+    /// Switch the elbow damper off at this time [s] (at the first macro step that
+    /// ends there or later): a settling phase with the damper, then the loop on its
+    /// own, e.g. to start a pulse test from a settled deformable arm. None: it stays.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elbow_damper_off_at_s: Option<f64>,
     /// The posture to hold [deg] (default θ0 = 88°).
     #[serde(default)]
     pub reference_deg: Option<f64>,
@@ -173,6 +179,7 @@ impl ClosedLoopScenario {
             },
             reference_deg: None,
             deformable_arm: None,
+            elbow_damper_off_at_s: None,
             pulse_peak_n: default_pulse_peak(),
             pulse_duration_s: default_pulse_duration(),
             pulse_start_s: PULSE_START_S,
@@ -199,6 +206,16 @@ impl ClosedLoopScenario {
 
     /// Checks the values a user can get wrong; the message names the field.
     pub fn validate(&self) -> Result<(), String> {
+        if let Some(t) = self.elbow_damper_off_at_s {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(format!("elbow_damper_off_at_s: {t} must be >= 0"));
+            }
+            if self.elbow_damping_nms_per_rad == 0.0 {
+                return Err("elbow_damper_off_at_s: there is no damper to switch off \
+                     (elbow_damping_nms_per_rad is 0)"
+                    .into());
+            }
+        }
         if self.deformable_arm.is_some() && self.lower_arm != LowerArm::Deformable {
             return Err(format!(
                 "deformable_arm: the generator's parameters are for the deformable lower arm, \
@@ -402,6 +419,7 @@ pub fn run_with(
     )?;
     let mut mesh = run_output::mesh_writer(&fe, opts.mesh.as_ref())?;
     let bar = run_output::simulated_time_bar(stop, opts.progress);
+    let (mut damper_on, mut damper_off_at) = (true, None::<f64>);
     let tr = master::run_observed(
         &fe,
         link.as_mut(),
@@ -413,6 +431,17 @@ pub fn run_with(
         },
         &mut |sim| {
             run_output::show_time(&bar, sim);
+            if let Some(t_off) = s.elbow_damper_off_at_s {
+                // At the first macro-step boundary at or after t_off (within
+                // round-off of the boundaries' times); the sample there was taken
+                // with the damper still on.
+                if damper_on && sim.time() >= t_off - 1e-9 {
+                    sim.set_joint_damping(fe_model::ELBOW_JOINT, 0.0)
+                        .map_err(|e| e.to_string())?;
+                    damper_on = false;
+                    damper_off_at = Some(sim.time());
+                }
+            }
             match mesh.as_mut() {
                 Some(w) => w.observe(sim).map_err(|e| e.to_string()),
                 None => Ok(()),
@@ -449,7 +478,7 @@ pub fn run_with(
                 },
             }),
         muscle_names: arm.muscles().iter().map(|m| m.name.clone()).collect(),
-        trace: to_trace(arm, s.elbow_damping_nms_per_rad, tr),
+        trace: to_trace(arm, s.elbow_damping_nms_per_rad, damper_off_at, tr),
         summary,
     })
 }
@@ -457,12 +486,22 @@ pub fn run_with(
 /// The closed-loop trace in the common [`Trace`] form; the elbow moment is
 /// Σ F_i·r_i(θ) of the muscles (moment arms from the arm model) plus the joint
 /// spring's moment and the elbow damper's −D·θ̇.
-fn to_trace(arm: &ArmModel, elbow_damping: f64, tr: ClosedLoopTrace) -> Trace {
+fn to_trace(
+    arm: &ArmModel,
+    elbow_damping: f64,
+    damper_off_at: Option<f64>,
+    tr: ClosedLoopTrace,
+) -> Trace {
     let muscle_moment = muscle_moment(arm, &tr.muscle_force, &tr.angle);
+    // The damper acts up to and including the sample at which it was switched off.
     let damper_moment: Vec<f64> = tr
-        .angular_velocity
+        .time
         .iter()
-        .map(|w| -elbow_damping * w)
+        .zip(&tr.angular_velocity)
+        .map(|(&t, w)| match damper_off_at {
+            Some(off) if t > off + 1e-12 => 0.0,
+            _ => -elbow_damping * w,
+        })
         .collect();
     let moment: Vec<f64> = muscle_moment
         .iter()
@@ -549,8 +588,14 @@ fn summarize(
     );
     m.insert(
         "elbow_damper".into(),
-        json!(elbow_damper_label(s.elbow_damping_nms_per_rad).unwrap_or_else(|| "none".into())),
+        json!(
+            elbow_damper_label(s.elbow_damping_nms_per_rad, s.elbow_damper_off_at_s)
+                .unwrap_or_else(|| "none".into())
+        ),
     );
+    if let Some(t) = s.elbow_damper_off_at_s {
+        m.insert("elbow_damper_off_at_s".into(), json!(t));
+    }
     m.insert(
         "reference_angle_deg".into(),
         round(s.reference_deg.unwrap_or(arm.theta0().to_degrees()), 6),

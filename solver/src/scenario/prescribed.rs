@@ -142,7 +142,7 @@ pub fn run_prescribed(
         tr.angular_velocity.push(report.angular_velocity);
         tr.moment.push(moment);
         tr.moment_angle.push(profile.angle(t_r));
-        tr.joint_moment.push(-report.moment);
+        tr.joint_moment.push(-report.spring_moment);
         tr.flexor_activation.push(a_f);
         tr.extensor_activation.push(a_e);
         for (i, &e) in fe.muscle_elements.iter().enumerate() {
