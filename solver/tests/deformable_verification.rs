@@ -572,6 +572,101 @@ fn elbow_angle_on_two_meshes(run: f64) {
     );
 }
 
+#[test]
+fn the_sag_of_27_changes_within_the_coarse_meshs_error_when_the_elements_halve() {
+    // Simulation 27 itself, closed loop (controller in-process, the 2.6 N m s/rad
+    // damper), over its sag (the lowest angle comes at 0.122 s; 0.15 s run), on the
+    // default flesh mesh (8 × 8 across, 10 mm layers) and on one twice as coarse
+    // each way (4 × 4, 20 mm; the sleeve 1 column of 4, the same band as 2 of 8).
+    // The angle traces' excursions from 88° may differ by at most, as a fraction of
+    // the default's largest excursion (the derivation of
+    // `the_elbow_angle_of_26_converges_when_the_flesh_elements_halve`, for the
+    // coarse mesh's element size h = 20 mm):
+    // * the rigid-body part: the relative change of m r / I between the two meshes,
+    //   computed from what the engine assembled (the coarse sections are polygons of
+    //   fewer sides, so the coarse mesh is lighter, docs/deformable-arm.md §5);
+    // * the flesh part: the one-point hexahedron's error goes as h², so the default
+    //   mesh keeps ¼ of the coarse one's; that error is about (h/R)² (R ≈ 40 mm of
+    //   flesh) of the motion of the free flesh, which carries f_free of the inertia:
+    //   ¾ (h/R)² f_free.
+    // The fine level (16 × 16, 5 mm) costs ~20 minutes for this run: its figures are
+    // in docs/deformable-arm.md §11.5 (the three levels give the order).
+    let arm = ArmModel::bundled().unwrap();
+    let coarse = DeformableArmParams {
+        cross_section_divisions: 4,
+        layer_spacing: 0.02,
+        sleeve_columns: 1,
+        ..DeformableArmParams::default()
+    };
+    let trace = |params: &DeformableArmParams| -> Vec<f64> {
+        let s = ClosedLoopScenario {
+            deformable_arm: Some(params.clone()),
+            ..ClosedLoopScenario::table3(27).unwrap()
+        };
+        let r = scenario::closed_loop::run(
+            &arm,
+            &s,
+            &ClosedLoopOptions {
+                stop: Some(0.15),
+                ..ClosedLoopOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(r.summary["lower_arm"], "deformable");
+        r.trace
+            .angle
+            .iter()
+            .map(|a| a.to_degrees() - 88.0)
+            .collect()
+    };
+    let properties = |params: &DeformableArmParams| {
+        let fe = build(&arm, params.clone(), FeArmOptions::default());
+        let sim = Simulation::new(&fe.model).unwrap();
+        let mp = fe.lower_arm_mass_properties(&sim);
+        let (c, n) = (fe.axis_point, fe.axis);
+        let mut slaved = vec![false; fe.model.nodes.len()];
+        for b in sim.bodies() {
+            for &k in &b.nodes {
+                slaved[k] = true;
+            }
+        }
+        let d = fe.deformable.as_ref().unwrap();
+        let free: f64 = d
+            .tissue_nodes
+            .clone()
+            .filter(|&k| !slaved[k])
+            .map(|k| {
+                let r = sim.node_position(k).unwrap() - c;
+                sim.node_mass(k).unwrap() * (r.norm_squared() - r.dot(&n).powi(2))
+            })
+            .sum();
+        let i = mp.about_axis(&c, &n);
+        (mp.mass * mp.distance_from_axis(&c, &n) / i, free / i)
+    };
+    let default = DeformableArmParams::default();
+    let (a_default, a_coarse) = (trace(&default), trace(&coarse));
+    let ((g_default, f_free), (g_coarse, _)) = (properties(&default), properties(&coarse));
+    let tolerance = (g_coarse / g_default - 1.0).abs() + 0.75 * (0.020f64 / 0.040).powi(2) * f_free;
+    let sag = a_default.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    let worst = a_default
+        .iter()
+        .zip(&a_coarse)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let lowest = |a: &[f64]| a.iter().cloned().fold(f64::INFINITY, f64::min) + 88.0;
+    println!(
+        "27 over 0.15 s: lowest {:.4}° (default) and {:.4}° (coarse); largest difference \
+         {worst:.4}° = {:.2} % of the sag {sag:.4}°, tolerance {:.2} % (m r / I {:+.2} %, \
+         free flesh {f_free:.3} of I)",
+        lowest(&a_default),
+        lowest(&a_coarse),
+        worst / sag * 100.0,
+        tolerance * 100.0,
+        (g_coarse / g_default - 1.0) * 100.0
+    );
+    assert!(worst <= tolerance * sag, "{worst} > {tolerance} × {sag}");
+}
+
 // ------------------------------------------------------------------ 4. the ulna alone
 
 /// The generated ulna without flesh: its slices as rigid bodies (bone mass at the
