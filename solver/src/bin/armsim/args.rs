@@ -1,0 +1,162 @@
+//! The argument groups several commands share: a run's options (`RunArgs`), the
+//! closed-loop coupling (`CouplingArgs`) and the choice of lower arm (`LowerArmArg`).
+
+use std::path::{Path, PathBuf};
+
+use solver::scenario::{ClosedLoopOptions, ControllerChoice, Gains, LowerArm, RunOptions};
+
+/// How a closed-loop run couples the FE arm with the controller (`run`, `matrix`,
+/// `bench`).
+#[derive(clap::Args, Debug)]
+pub(crate) struct CouplingArgs {
+    /// Closed loop: the controller FMU (FMI 2.0 co-simulation).
+    #[arg(
+        long,
+        value_name = "PATH",
+        default_value = "dist/NeuromuscularController.fmu"
+    )]
+    pub(crate) fmu: PathBuf,
+    /// Closed loop: macro (communication) step H [s].
+    #[arg(long, value_name = "SECONDS", default_value_t = 1e-3)]
+    macro_step: f64,
+}
+
+impl CouplingArgs {
+    /// H, checked.
+    pub(crate) fn macro_step(&self) -> Result<f64, String> {
+        if self.macro_step.is_finite() && self.macro_step > 0.0 {
+            Ok(self.macro_step)
+        } else {
+            Err(format!("--macro-step {}: must be > 0", self.macro_step))
+        }
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub(crate) struct RunArgs {
+    /// Output directory (one sim<id>/ folder per simulation inside).
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    pub(crate) out: PathBuf,
+    /// Explicit time step [s]; the lower arm is driven, so it sets the step.
+    #[arg(long, value_name = "SECONDS", default_value_t = 1e-4)]
+    dt: f64,
+    /// Fraction of Table 3's duration to simulate, in (0, 1] (short variants).
+    #[arg(long, value_name = "FRACTION", default_value_t = 1.0)]
+    duration_scale: f64,
+    #[command(flatten)]
+    coupling: CouplingArgs,
+    /// Closed loop: link the controller crate directly instead of loading the FMU.
+    #[arg(long, conflicts_with = "fmu")]
+    in_process: bool,
+    /// Closed loop: PID gains instead of the scenario's, as kp,ki,kd.
+    #[arg(long, value_name = "KP,KI,KD")]
+    gains: Option<String>,
+    /// Closed loop: end time [s] instead of the scenario's duration.
+    #[arg(long, value_name = "SECONDS")]
+    stop: Option<f64>,
+    /// The lower arm instead of Table 3's (rigid for 1–25 and 29–32, deformable for
+    /// 26, 27 and 33): one rigid body, or the generated FE forearm.
+    #[arg(long, value_enum)]
+    lower_arm: Option<LowerArmArg>,
+    /// Deformable lower arm: write the deformed mesh to <out>/sim<id>/mesh/ (VTU files
+    /// and mesh.pvd for ParaView) every SECONDS of simulated time; 0 = none.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.01)]
+    mesh_every: f64,
+    /// Closed loop: linear elbow damping [N m s/rad] instead of the default 2.6
+    /// (docs/closed-loop.md §3; 0 = docs/model.md §6's joint without it).
+    #[arg(long, value_name = "NMS_PER_RAD")]
+    elbow_damping: Option<f64>,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum LowerArmArg {
+    Rigid,
+    Deformable,
+}
+
+impl LowerArmArg {
+    pub(crate) fn table3(self) -> LowerArm {
+        match self {
+            LowerArmArg::Rigid => LowerArm::Rigid,
+            LowerArmArg::Deformable => LowerArm::Deformable,
+        }
+    }
+}
+
+impl RunArgs {
+    pub(crate) fn options(&self) -> Result<RunOptions, String> {
+        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 1e-3) {
+            return Err(format!(
+                "--dt {}: must be in (0, 1e-3] s (the 1 ms sampling interval)",
+                self.dt
+            ));
+        }
+        if !(self.duration_scale > 0.0 && self.duration_scale <= 1.0) {
+            return Err(format!(
+                "--duration-scale {}: must be in (0, 1]",
+                self.duration_scale
+            ));
+        }
+        let macro_step = self.coupling.macro_step()?;
+        if let Some(t) = self.stop {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(format!("--stop {t}: must be > 0"));
+            }
+        }
+        if !(self.mesh_every.is_finite() && self.mesh_every >= 0.0) {
+            return Err(format!("--mesh-every {}: must be >= 0", self.mesh_every));
+        }
+        if let Some(d) = self.elbow_damping {
+            if !(d.is_finite() && d >= 0.0) {
+                return Err(format!("--elbow-damping {d}: must be >= 0"));
+            }
+        }
+        let gains = self.gains.as_deref().map(parse_gains).transpose()?;
+        Ok(RunOptions {
+            dt: self.dt,
+            duration_scale: self.duration_scale,
+            closed_loop: ClosedLoopOptions {
+                controller: if self.in_process {
+                    ControllerChoice::InProcess
+                } else {
+                    ControllerChoice::Fmu(self.coupling.fmu.clone())
+                },
+                macro_step,
+                fe_dt: self.dt,
+                stop: self.stop,
+                gains,
+                elbow_damping: self.elbow_damping,
+                lower_arm: self.lower_arm.map(LowerArmArg::table3),
+                mesh: None,
+                profile: false,
+                progress: false,
+            },
+            lower_arm: self.lower_arm.map(LowerArmArg::table3),
+            ..RunOptions::default()
+        })
+    }
+
+    /// The options of one run whose results go to `dir`: with the mesh files in
+    /// `dir/mesh` if asked for.
+    pub(crate) fn options_into(&self, dir: &Path) -> Result<RunOptions, String> {
+        let mut opts = self.options()?;
+        if self.mesh_every > 0.0 {
+            opts.mesh = Some((dir.join("mesh"), self.mesh_every));
+        }
+        Ok(opts)
+    }
+}
+
+/// `--gains kp,ki,kd`.
+fn parse_gains(text: &str) -> Result<Gains, String> {
+    let bad = || format!("--gains {text:?}: expected three numbers kp,ki,kd (e.g. 34,97,1.5)");
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad())?;
+    match v[..] {
+        [kp, ki, kd] if v.iter().all(|g| g.is_finite()) => Ok(Gains { kp, ki, kd }),
+        _ => Err(bad()),
+    }
+}
