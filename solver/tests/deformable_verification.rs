@@ -34,6 +34,28 @@ fn build(arm: &ArmModel, params: DeformableArmParams, opts: FeArmOptions) -> FeA
     .unwrap()
 }
 
+/// The inertia about the elbow axis [kg m²] of the forearm's flesh nodes no body
+/// carries (the free flesh, which can lag the bones; the sleeve's own nodes are
+/// upper-arm flesh and not counted).
+fn free_flesh_inertia(fe: &FeArm, sim: &Simulation) -> f64 {
+    let (c, n) = (fe.axis_point, fe.axis);
+    let mut slaved = vec![false; fe.model.nodes.len()];
+    for b in sim.bodies() {
+        for &k in &b.nodes {
+            slaved[k] = true;
+        }
+    }
+    let d = fe.deformable.as_ref().unwrap();
+    d.tissue_nodes
+        .clone()
+        .filter(|&k| !slaved[k] && !d.sleeve_nodes.contains(&k))
+        .map(|k| {
+            let r = sim.node_position(k).unwrap() - c;
+            sim.node_mass(k).unwrap() * (r.norm_squared() - r.dot(&n).powi(2))
+        })
+        .sum()
+}
+
 /// The hexahedra of the flesh: (model nodes, reference element).
 fn tissue_hexes(fe: &FeArm) -> Vec<([usize; 8], Hex8)> {
     let d = fe.deformable.as_ref().unwrap();
@@ -503,21 +525,7 @@ fn elbow_angle_on_two_meshes(run: f64) {
         let mp = fe.lower_arm_mass_properties(&sim);
         let (c, n) = (fe.axis_point, fe.axis);
         let d = fe.deformable.as_ref().unwrap();
-        let mut slaved = vec![false; fe.model.nodes.len()];
-        for b in sim.bodies() {
-            for &k in &b.nodes {
-                slaved[k] = true;
-            }
-        }
-        let free_inertia: f64 = d
-            .tissue_nodes
-            .clone()
-            .filter(|&k| !slaved[k])
-            .map(|k| {
-                let r = sim.node_position(k).unwrap() - c;
-                sim.node_mass(k).unwrap() * (r.norm_squared() - r.dot(&n).powi(2))
-            })
-            .sum();
+        let free_inertia = free_flesh_inertia(&fe, &sim);
         let wall = std::time::Instant::now();
         let mut angles = vec![sim.joint_angle(fe_model::ELBOW_JOINT).unwrap()];
         for i in 1..=(run * 1000.0).round() as usize {
@@ -624,22 +632,7 @@ fn the_sag_of_27_changes_within_the_coarse_meshs_error_when_the_elements_halve()
         let sim = Simulation::new(&fe.model).unwrap();
         let mp = fe.lower_arm_mass_properties(&sim);
         let (c, n) = (fe.axis_point, fe.axis);
-        let mut slaved = vec![false; fe.model.nodes.len()];
-        for b in sim.bodies() {
-            for &k in &b.nodes {
-                slaved[k] = true;
-            }
-        }
-        let d = fe.deformable.as_ref().unwrap();
-        let free: f64 = d
-            .tissue_nodes
-            .clone()
-            .filter(|&k| !slaved[k])
-            .map(|k| {
-                let r = sim.node_position(k).unwrap() - c;
-                sim.node_mass(k).unwrap() * (r.norm_squared() - r.dot(&n).powi(2))
-            })
-            .sum();
+        let free = free_flesh_inertia(&fe, &sim);
         let i = mp.about_axis(&c, &n);
         (mp.mass * mp.distance_from_axis(&c, &n) / i, free / i)
     };
