@@ -2,7 +2,7 @@
 # The main job: set up, build the controller FMU and armsim, and run Table 3's
 # simulation 27 closed loop: the FE arm with Table 3's deformable lower arm (gravity
 # on at t = 0) as FMI 2.0 master of dist/NeuromuscularController.fmu, macro step 1 ms;
-# about 6 minutes on 2 cores.
+# 2–6 minutes on 2 cores, by the machine.
 # Results: results/sim27/{timeseries.csv,summary.json,plot.png,mesh/mesh.pvd}
 # Extra arguments go to `armsim run 27` (e.g. --lower-arm rigid, --gains 20,10,1).
 set -euo pipefail
