@@ -160,6 +160,9 @@ pub struct ClosedLoopTrace {
     pub angular_velocity: Vec<f64>,
     /// The joint spring's moment on the lower arm [N m] (flexion +).
     pub joint_moment: Vec<f64>,
+    /// The elbow damper's moment on the lower arm, −c·θ̇ [N m] (the joint's own
+    /// damping, as the engine applied it at the sample).
+    pub damper_moment: Vec<f64>,
     /// Controller outputs that acted on the FE arm over the step ending at `time`
     /// (at t = 0: the initial outputs).
     pub moment_demand: Vec<f64>,
@@ -322,6 +325,7 @@ fn record(
     tr.angular_velocity.push(joint.angular_velocity);
     // The spring alone: the damper's part is its own column (ClosedLoopColumns).
     tr.joint_moment.push(-joint.spring_moment);
+    tr.damper_moment.push(-joint.damping_moment);
     tr.moment_demand.push(out.moment_demand);
     tr.flexor_activation.push(out.flexor_activation);
     tr.extensor_activation.push(out.extensor_activation);

@@ -419,7 +419,7 @@ pub fn run_with(
     )?;
     let mut mesh = run_output::mesh_writer(&fe, opts.mesh.as_ref())?;
     let bar = run_output::simulated_time_bar(stop, opts.progress);
-    let (mut damper_on, mut damper_off_at) = (true, None::<f64>);
+    let mut damper_switched = false;
     let tr = master::run_observed(
         &fe,
         link.as_mut(),
@@ -435,11 +435,10 @@ pub fn run_with(
                 // At the first macro-step boundary at or after t_off (within
                 // round-off of the boundaries' times); the sample there was taken
                 // with the damper still on.
-                if damper_on && sim.time() >= t_off - 1e-9 {
+                if !damper_switched && sim.time() >= t_off - 1e-9 {
                     sim.set_joint_damping(fe_model::ELBOW_JOINT, 0.0)
                         .map_err(|e| e.to_string())?;
-                    damper_on = false;
-                    damper_off_at = Some(sim.time());
+                    damper_switched = true;
                 }
             }
             match mesh.as_mut() {
@@ -478,35 +477,20 @@ pub fn run_with(
                 },
             }),
         muscle_names: arm.muscles().iter().map(|m| m.name.clone()).collect(),
-        trace: to_trace(arm, s.elbow_damping_nms_per_rad, damper_off_at, tr),
+        trace: to_trace(arm, tr),
         summary,
     })
 }
 
 /// The closed-loop trace in the common [`Trace`] form; the elbow moment is
 /// Σ F_i·r_i(θ) of the muscles (moment arms from the arm model) plus the joint
-/// spring's moment and the elbow damper's −D·θ̇.
-fn to_trace(
-    arm: &ArmModel,
-    elbow_damping: f64,
-    damper_off_at: Option<f64>,
-    tr: ClosedLoopTrace,
-) -> Trace {
+/// spring's and the elbow damper's moments, as the engine's joint applied them.
+fn to_trace(arm: &ArmModel, tr: ClosedLoopTrace) -> Trace {
     let muscle_moment = muscle_moment(arm, &tr.muscle_force, &tr.angle);
-    // The damper acts up to and including the sample at which it was switched off.
-    let damper_moment: Vec<f64> = tr
-        .time
-        .iter()
-        .zip(&tr.angular_velocity)
-        .map(|(&t, w)| match damper_off_at {
-            Some(off) if t > off + 1e-12 => 0.0,
-            _ => -elbow_damping * w,
-        })
-        .collect();
     let moment: Vec<f64> = muscle_moment
         .iter()
         .zip(&tr.joint_moment)
-        .zip(&damper_moment)
+        .zip(&tr.damper_moment)
         .map(|((m, j), d)| m + j + d)
         .collect();
     Trace {
@@ -529,7 +513,7 @@ fn to_trace(
             flexor_excitation: tr.flexor_excitation,
             extensor_excitation: tr.extensor_excitation,
             rig_spring_force: tr.rig_spring_force,
-            damper_moment,
+            damper_moment: tr.damper_moment,
         }),
         stopped: tr.stopped,
     }
