@@ -56,7 +56,8 @@ pub(super) fn run(
         .map(|c| (c.0, c.1))
         .collect();
     // Fitted over the drive's window (the curves share their grid of whole degrees).
-    let elements = neutral_and_stiffness(&qs).and_then(|drive| {
+    let drive_fit = neutral_and_stiffness(&qs);
+    let elements = drive_fit.as_ref().and_then(|drive| {
         let near: Vec<(f64, f64)> = qs_elements
             .iter()
             .copied()
@@ -74,7 +75,7 @@ pub(super) fn run(
             round(drive.stiffness - elements, 4),
         );
     }
-    if let Some(fit) = neutral_and_stiffness(&qs) {
+    if let Some(fit) = drive_fit {
         let (neutral, k, at) = (fit.neutral_deg, fit.stiffness, fit.at_deg);
         summary.insert(
             "neutral_angle_deg".into(),
