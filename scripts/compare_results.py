@@ -12,7 +12,7 @@ and exits 1 listing every difference, 0 if there is none.
 
 Usage:
   scripts/compare_results.py BEFORE_DIR AFTER_DIR [--rename OLD=NEW ...]
-  scripts/compare_results.py --run BEFORE_ARMSIM AFTER_ARMSIM [--sims 1-27,29-33] [--fmu PATH] [--rename OLD=NEW ...]
+  scripts/compare_results.py --run BEFORE_ARMSIM AFTER_ARMSIM [--sims 1-34] [--fmu PATH] [--rename OLD=NEW ...]
       runs `matrix` with each binary into a temporary folder first, then compares.
   --rename OLD=NEW: a CSV column renamed between the two (repeatable); its values
       are still compared, under the new name. NEW may list alternatives, NEW1|NEW2,
@@ -115,7 +115,7 @@ def main(argv):
     if len(argv) >= 3 and argv[0] == "--run":
         before_bin, after_bin, rest = argv[1], argv[2], argv[3:]
         opts = dict(zip(rest[::2], rest[1::2]))
-        sims = opts.get("--sims", "1-27,29-33")
+        sims = opts.get("--sims", "1-34")
         with tempfile.TemporaryDirectory() as tmp:
             before, after = Path(tmp, "before"), Path(tmp, "after")
             run_matrix(before_bin, before, sims, opts.get("--fmu"))

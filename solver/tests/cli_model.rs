@@ -168,16 +168,10 @@ fn bad_simulation_ids_are_clear_one_line_errors() {
         assert!(!o.status.success());
         assert_eq!(stderr(&o), msg);
     }
-    let o = armsim(&["run", "28"]);
-    assert!(!o.status.success());
-    let e = stderr(&o);
-    assert!(
-        e.starts_with("armsim: simulation 28")
-            && e.contains("not implemented")
-            && e.contains("contact elbow"),
-        "{e}"
-    );
-    assert_eq!(e.lines().count(), 1, "{e}");
+    // An elbow that does not exist: clap's error (exit code 2) names the choices.
+    let o = armsim(&["run", "32", "--elbow", "ball"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("revolute") && stderr(&o).contains("contact"));
     // Neither a number nor a scenario file.
     let o = armsim(&["run", "ten"]);
     assert_eq!(o.status.code(), Some(1));
@@ -189,9 +183,9 @@ fn bad_simulation_ids_are_clear_one_line_errors() {
     // Matrix: the whole list is checked before anything runs.
     let d = tmp("matrix-bad");
     let out = d.join("results");
-    let o = armsim(&["matrix", "--sims", "1-30", "--out", out.to_str().unwrap()]);
+    let o = armsim(&["matrix", "--sims", "1-35", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("simulation 28"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("simulation 35"), "{}", stderr(&o));
     assert!(
         !out.exists(),
         "nothing may be written before the list is valid"

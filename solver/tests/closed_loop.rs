@@ -3,7 +3,9 @@
 
 use solver::arm::ArmModel;
 use solver::scenario::closed_loop::{self, ELBOW_DAMPER_NMS_PER_RAD};
-use solver::scenario::{ClosedLoopOptions, ClosedLoopScenario, Gains, LowerArm, RunResult};
+use solver::scenario::{
+    ClosedLoopOptions, ClosedLoopScenario, ElbowJoint, Gains, LowerArm, RunResult,
+};
 
 fn arm() -> ArmModel {
     ArmModel::bundled().expect("bundled arm")
@@ -404,10 +406,25 @@ fn scenario_files_are_read_and_checked() {
 }
 
 #[test]
-fn rows_that_need_later_models_say_so() {
-    for (id, what) in [(28, "contact elbow"), (34, "contact")] {
-        let e = ClosedLoopScenario::table3(id).unwrap_err().to_string();
-        assert!(e.contains(what) && e.contains(&id.to_string()), "{e}");
+fn table3_rows_keep_the_paper_s_lower_arm_and_elbow() {
+    // 28 and 34 are the contact elbow on the deformable lower arm; contact
+    // parameters with the hinge are refused, naming the field.
+    for id in [28, 34] {
+        let s = ClosedLoopScenario::table3(id).unwrap();
+        assert_eq!(
+            (s.lower_arm, s.elbow_joint),
+            (LowerArm::Deformable, ElbowJoint::Contact)
+        );
+        let hinge = ClosedLoopScenario {
+            elbow_joint: ElbowJoint::Revolute,
+            contact_elbow: Some(Default::default()),
+            ..s
+        };
+        let e = hinge.validate().unwrap_err();
+        assert!(
+            e.starts_with("contact_elbow:") && e.contains("revolute"),
+            "{e}"
+        );
     }
     assert!(ClosedLoopScenario::table3(5).is_err());
     // Table 3's lower arm: 33 is 32 on the deformable lower arm; 26 and 27 are

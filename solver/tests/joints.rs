@@ -76,6 +76,7 @@ fn model() -> Model {
             }),
             damping: 0.0,
             penalty_stiffness: None,
+            reference: None,
         }],
         control: Control {
             dt_max: Some(1e-3),
@@ -250,6 +251,7 @@ fn arm_like() -> Model {
         }),
         damping: 0.0,
         penalty_stiffness: None,
+        reference: None,
     }];
     m.loads = vec![Load::Gravity {
         acceleration: Vector3::new(0.0, 0.0, -9.81),

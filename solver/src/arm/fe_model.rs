@@ -23,10 +23,12 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::contact_elbow::{self, Bodies, ContactElbowParams};
 use super::data::{Body as ArmBody, MuscleGroup};
 use super::deformable::{
     fe_parts, generate, DeformableArm, DeformableArmParams, MassProperties, MassSum, Placement,
 };
+use super::deformable::{Bone, ForearmFrame, SliceKind};
 use super::model::ArmModel;
 use crate::fe::curve::Curve;
 use crate::fe::model::{
@@ -121,6 +123,30 @@ pub struct FeArmOptions {
     pub rig: Option<VolunteerRig>,
     /// One rigid body, or the generated finite element forearm.
     pub lower_arm: LowerArmModel,
+    /// A hinge, or the bones in contact held by ligaments.
+    pub elbow: ElbowModel,
+}
+
+/// What the elbow is made of.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub enum ElbowModel {
+    /// A revolute joint about the elbow axis with docs/model.md §6's spring.
+    #[default]
+    Revolute,
+    /// The humerus and the ulna and radius in frictionless contact on their
+    /// cartilage, held by the collateral ligaments (`arm::contact_elbow`,
+    /// docs/contact-elbow.md); on the deformable lower arm the ulna's and radius's
+    /// proximal patches carry it, on the rigid one the lower arm.
+    Contact(Box<ContactElbowParams>),
+}
+
+impl ElbowModel {
+    pub fn name(&self) -> &'static str {
+        match self {
+            ElbowModel::Revolute => "revolute",
+            ElbowModel::Contact(_) => "contact",
+        }
+    }
 }
 
 /// What the lower arm is made of.
@@ -191,6 +217,7 @@ impl Default for FeArmOptions {
             elbow_damping: 0.0,
             rig: None,
             lower_arm: LowerArmModel::Rigid,
+            elbow: ElbowModel::Revolute,
         }
     }
 }
@@ -214,6 +241,25 @@ pub struct FeArm {
     pub rig: Option<RigParts>,
     /// Where the deformable lower arm's parts are, if it is deformable.
     pub deformable: Option<DeformableLowerArm>,
+    /// Where the contact elbow's parts are, if the elbow is one.
+    pub contact_elbow: Option<ContactElbow>,
+    /// The torsional coupling that turns a prescribed contact elbow (a joint
+    /// between the driver body and the lower arm, without constraint), if any: its
+    /// moment is the drive's on the lower arm.
+    pub drive_joint: Option<usize>,
+}
+
+/// Torsional stiffness of the drive's coupling on the contact elbow [N m/rad].
+pub const DRIVE_COUPLING_STIFFNESS: f64 = 1e4;
+
+/// The contact elbow in the built model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactElbow {
+    /// Model contact indices of the ulnohumeral and the radiocapitellar contact.
+    pub contacts: [usize; 2],
+    /// Per ligament bundle: its name, its fibres' model element indices, and the
+    /// load at which it fails where a source gives one [N].
+    pub bundles: Vec<(String, Vec<usize>, Option<f64>)>,
 }
 
 /// The deformable lower arm in the built model.
@@ -554,6 +600,84 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
             rig.clone(),
         )
     });
+    // The contact elbow's surfaces and ligaments: nodes on the humerus and on the
+    // ulna's and radius's proximal patches.
+    let mut surfaces = Vec::new();
+    let mut contacts = Vec::new();
+    let contact_elbow = match &opts.elbow {
+        ElbowModel::Revolute => None,
+        ElbowModel::Contact(params) => {
+            // The radial head: the radius's proximal end (the first station of its
+            // centreline). On the deformable arm the pieces sit on the ulna's and
+            // radius's proximal patches, on the rigid arm both on the lower arm.
+            let bones = arm
+                .data()
+                .bones
+                .as_ref()
+                .ok_or_else(|| FeArmError::Option {
+                    field: "elbow",
+                    message: "the contact elbow needs the arm data's `bones` (the radial head)"
+                        .into(),
+                })?;
+            let radial_head = v3(bones.radius.stations[0].centre_m);
+            let radial_head_body = match &deformable {
+                None => LOWER_ARM_BODY,
+                Some((mesh, parts)) => {
+                    let head = mesh
+                        .slices
+                        .iter()
+                        .position(|s| {
+                            s.bone == Bone::Radius && s.kind == SliceKind::RadialHeadPatch
+                        })
+                        .expect("the radius has a head slice");
+                    parts.slice_body[head]
+                }
+            };
+            let point = |x: &Vector3<f64>| arm.lower_arm_point(x, theta_start);
+            let pieces = contact_elbow::contact_elbow_parts(
+                &ForearmFrame::new(arm),
+                params,
+                &radial_head,
+                &point,
+                nodes.len(),
+                &Bodies {
+                    humerus: UPPER_ARM_BODY,
+                    ulna: LOWER_ARM_BODY,
+                    radial_head: radial_head_body,
+                },
+            )
+            .map_err(|e| FeArmError::Option {
+                field: "elbow",
+                message: e.to_string(),
+            })?;
+            nodes.extend(pieces.nodes);
+            for (b, k) in pieces.slaved {
+                if b == UPPER_ARM_BODY {
+                    upper_nodes.push(k);
+                } else {
+                    lower_nodes.push((b, k));
+                }
+            }
+            let first = elements.len();
+            elements.extend(pieces.elements);
+            surfaces = pieces.surfaces;
+            contacts = pieces.contacts;
+            Some(ContactElbow {
+                contacts: [0, 1],
+                bundles: pieces
+                    .bundles
+                    .into_iter()
+                    .map(|(name, fibres, failure)| {
+                        (
+                            name,
+                            fibres.into_iter().map(|e| e + first).collect(),
+                            failure,
+                        )
+                    })
+                    .collect(),
+            })
+        }
+    };
     let motion = match &opts.drive {
         ElbowDrive::Prescribed { angle } => Motion::PrescribedRotation {
             point: axis_point,
@@ -577,12 +701,50 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         }),
         Some((_, parts)) => rigid_bodies.extend(parts.bodies.iter().cloned()),
     }
-    // The elbow's body is driven or free; the slices beyond it follow the bone.
-    rigid_bodies[LOWER_ARM_BODY].motion = motion;
+    // The elbow's body is driven or free; the slices beyond it follow the bone. On
+    // the contact elbow a driven body would leave the contact nothing to do: a
+    // driver body turns instead, and pulls the ulna round through a stiff
+    // torsional coupling about the elbow axis (`drive_joint`), so the joint finds
+    // its own path.
+    let drive_coupling = match (&contact_elbow, motion) {
+        (Some(_), Motion::PrescribedRotation { point, axis, angle }) => {
+            rigid_bodies.push(RigidBody {
+                name: "drive".into(),
+                motion: Motion::PrescribedRotation { point, axis, angle },
+                ..RigidBody::default()
+            });
+            rigid_bodies[LOWER_ARM_BODY].motion = Motion::Free;
+            Some(rigid_bodies.len() - 1)
+        }
+        (_, motion) => {
+            rigid_bodies[LOWER_ARM_BODY].motion = motion;
+            None
+        }
+    };
     for (body, k) in lower_nodes {
         rigid_bodies[body].nodes.push(k);
     }
     let t0 = arm.theta0();
+    let hinge_spring = JointSpring::Stops {
+        neutral: t0,
+        range: [
+            JOINT_RANGE_DEG[0].to_radians(),
+            JOINT_RANGE_DEG[1].to_radians(),
+        ],
+        stiffness: JOINT_STIFFNESS,
+        stiffness_outside: JOINT_STIFFNESS_OUTSIDE,
+    };
+    // The contact elbow keeps the joint as its angle sensor only: no constraint, no
+    // spring (its bones, cartilage and ligaments are the joint), the same damper;
+    // θ is the flexion of the forearm's axis (docs/contact-elbow.md §4).
+    let (spring, penalty_stiffness, reference) = match &contact_elbow {
+        None => (Some(hinge_spring), None, None),
+        Some(_) => (
+            None,
+            Some(0.0),
+            Some(arm.lower_arm_rotation(theta_start) * ForearmFrame::new(arm).forearm),
+        ),
+    };
     let mut joints = vec![Joint::Revolute {
         name: "elbow".into(),
         body_a: Some(UPPER_ARM_BODY),
@@ -590,18 +752,34 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         point: axis_point,
         axis,
         initial_angle: theta_start,
-        spring: Some(JointSpring::Stops {
-            neutral: t0,
-            range: [
-                JOINT_RANGE_DEG[0].to_radians(),
-                JOINT_RANGE_DEG[1].to_radians(),
-            ],
-            stiffness: JOINT_STIFFNESS,
-            stiffness_outside: JOINT_STIFFNESS_OUTSIDE,
-        }),
+        spring,
         damping: opts.elbow_damping,
-        penalty_stiffness: None,
+        penalty_stiffness,
+        reference,
     }];
+    let drive_joint = drive_coupling.map(|driver| {
+        // Stiff against the moments an elbow carries (10⁴ N m/rad: 1° of lag at
+        // 175 N m), damped at half of critical on the lower arm's inertia.
+        let inertia = arm.lower_arm_inertia(opts.hand_mass);
+        joints.push(Joint::Revolute {
+            name: "drive".into(),
+            body_a: Some(driver),
+            body_b: LOWER_ARM_BODY,
+            point: axis_point,
+            axis,
+            initial_angle: 0.0,
+            spring: Some(JointSpring::Stops {
+                neutral: 0.0,
+                range: [-1.0, 1.0],
+                stiffness: DRIVE_COUPLING_STIFFNESS,
+                stiffness_outside: DRIVE_COUPLING_STIFFNESS,
+            }),
+            damping: (DRIVE_COUPLING_STIFFNESS * inertia).sqrt(),
+            penalty_stiffness: Some(0.0),
+            reference: None,
+        });
+        joints.len() - 1
+    });
     let mut parts = Vec::new();
     let deformable = deformable.map(|(mesh, p)| {
         let offset = elements.len();
@@ -639,12 +817,22 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
             }),
         });
     }
-    let title = match deformable {
-        None => "armsim right arm: rigid lower arm, revolute elbow, 12 Hill muscles",
-        Some(_) => "armsim right arm: deformable lower arm (bone slices, beams, flesh), revolute elbow, 12 Hill muscles",
-    };
+    let title = format!(
+        "armsim right arm: {} lower arm, {} elbow, 12 Hill muscles",
+        match deformable {
+            None => "rigid",
+            Some(_) => "deformable (bone slices, beams, flesh)",
+        },
+        match contact_elbow {
+            None => "revolute",
+            Some(_) => "contact (cartilage, ligaments)",
+        }
+    );
+    if contact_elbow.is_some() {
+        parts.push(contact_elbow::LIGAMENT_PART.to_string());
+    }
     let model = Model {
-        title: title.into(),
+        title,
         nodes,
         parts,
         materials,
@@ -652,6 +840,8 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         rigid_bodies,
         joints,
         loads,
+        surfaces,
+        contacts,
         control: Control {
             dt_max: Some(opts.dt_max),
             energy_error_threshold: opts.energy_error_threshold,
@@ -671,6 +861,8 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         },
         rig: rig.map(|(parts, _)| parts),
         deformable,
+        contact_elbow,
+        drive_joint,
     })
 }
 

@@ -22,6 +22,7 @@
 //! # Ok::<(), solver::arm::ArmError>(())
 //! ```
 
+pub mod contact_elbow;
 mod data;
 pub mod deformable;
 pub mod fe_model;

@@ -24,6 +24,7 @@
 
 use std::time::Instant;
 
+use crate::arm::contact_elbow::record::ElbowRecorder;
 use crate::arm::fe_model::{FeArm, ELBOW_JOINT, EXTENSOR_MATERIAL, FLEXOR_MATERIAL};
 use crate::fe::{SimError, Simulation, StepProfile};
 
@@ -188,6 +189,13 @@ pub struct ClosedLoopTrace {
     /// failed while advancing (an inverted element, a non-finite state, the energy
     /// balance). The history above runs up to the last macro step it completed.
     pub stopped: Option<Stopped>,
+    /// The contact elbow's samples (out-of-plane motion, contacts, ligaments),
+    /// when the arm has one.
+    pub elbow: Option<ElbowRecorder>,
+    /// The largest energy-balance error and drift of the FE model at the samples
+    /// (`fe::energy`: relative to the largest energy so far).
+    pub energy_balance_error_max: f64,
+    pub energy_drift_max: f64,
 }
 
 /// An FE failure that ended a run early ([`ClosedLoopTrace::stopped`]).
@@ -260,6 +268,7 @@ pub fn run_observed(
     let mut tr = ClosedLoopTrace {
         muscle_force: vec![Vec::new(); fe.muscle_elements.len()],
         rig_spring_force: fe.rig.as_ref().map(|_| Vec::new()),
+        elbow: ElbowRecorder::new(fe, &sim),
         ..ClosedLoopTrace::default()
     };
     let mut out = link.outputs().map_err(ctl_err(0.0))?;
@@ -337,5 +346,11 @@ fn record(
     if let (Some(rig), Some(f)) = (&fe.rig, tr.rig_spring_force.as_mut()) {
         f.push(sim.element_force(rig.spring_element)?);
     }
+    if let Some(e) = tr.elbow.as_mut() {
+        e.record(sim)?;
+    }
+    let energies = sim.energies();
+    tr.energy_balance_error_max = tr.energy_balance_error_max.max(energies.balance_error);
+    tr.energy_drift_max = tr.energy_drift_max.max(energies.drift);
     Ok(())
 }

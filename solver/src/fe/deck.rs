@@ -445,7 +445,8 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
         c.body(format!("{p}.body_b"), *body_b)?;
         finite_vec(&format!("{p}.point"), point)?;
         if let Some(k) = k {
-            positive(&format!("{p}.penalty_stiffness"), *k)?;
+            // 0: no constraint, the joint only measures (a sensor on a contact joint).
+            non_negative(&format!("{p}.penalty_stiffness"), *k)?;
         }
     }
     for (l, load) in model.loads.iter().enumerate() {
@@ -517,6 +518,27 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
             return Err(bad(
                 format!("outputs.elements[{k}]"),
                 format!("element {e} does not exist"),
+            ));
+        }
+    }
+    for (k, &i) in o.contacts.iter().enumerate() {
+        if i >= model.contacts.len() {
+            return Err(bad(
+                format!("outputs.contacts[{k}]"),
+                format!("contact {i} does not exist"),
+            ));
+        }
+    }
+    // Surfaces are looked up by name: each needs one of its own. (Their facets and
+    // the contacts are checked where they are built, fe/contact/.)
+    for (i, s) in model.surfaces.iter().enumerate() {
+        if s.name.is_empty() {
+            return Err(bad(format!("surfaces[{i}].name"), "a surface needs a name"));
+        }
+        if model.surfaces[..i].iter().any(|t| t.name == s.name) {
+            return Err(bad(
+                format!("surfaces[{i}].name"),
+                format!("\"{}\" names an earlier surface too", s.name),
             ));
         }
     }

@@ -43,9 +43,21 @@ pub enum Category {
     Hourglass = 2,
     /// Applied loads and constraint reactions (prescribed motion).
     External = 3,
+    /// Normal penalty forces of contacts (their elastic energy; friction and
+    /// contact damping are `Damping`).
+    Contact = 4,
 }
 
-pub const CATEGORIES: usize = 4;
+pub const CATEGORIES: usize = 5;
+
+/// Every category, in index order.
+pub const ALL_CATEGORIES: [Category; CATEGORIES] = [
+    Category::Internal,
+    Category::Damping,
+    Category::Hourglass,
+    Category::External,
+    Category::Contact,
+];
 
 /// Energies at one time.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -60,7 +72,9 @@ pub struct Energies {
     pub hourglass: f64,
     /// Work done on the model by loads and prescribed motions.
     pub external: f64,
-    /// |E_kin + E_int + E_damp + E_hg − W_ext − E_kin0| / (largest energy magnitude so far).
+    /// Energy stored in the contacts' penalty springs (the work done on them).
+    pub contact: f64,
+    /// |E_kin + E_int + E_damp + E_hg + E_contact − W_ext − E_kin0| / (largest energy magnitude so far).
     pub balance_error: f64,
     /// The velocity-jump energy J over the same scale (see the module doc).
     pub step_jump: f64,
@@ -115,6 +129,7 @@ impl Energy {
         let damping = -work(Category::Damping);
         let hourglass = -work(Category::Hourglass);
         let external = work(Category::External);
+        let contact = -work(Category::Contact);
         self.scale = self
             .scale
             .max(kinetic.abs())
@@ -122,8 +137,9 @@ impl Energy {
             .max(damping.abs())
             .max(hourglass.abs())
             .max(external.abs())
+            .max(contact.abs())
             .max(kinetic0);
-        let residual = kinetic + internal + damping + hourglass - external - kinetic0;
+        let residual = kinetic + internal + damping + hourglass + contact - external - kinetic0;
         let relative = |x: f64| {
             if self.scale > 0.0 {
                 x.abs() / self.scale
@@ -144,6 +160,7 @@ impl Energy {
             damping,
             hourglass,
             external,
+            contact,
             balance_error,
             step_jump,
             drift,

@@ -56,6 +56,21 @@ pub enum SimError {
         element: usize,
         reason: String,
     },
+    /// A node went deeper into a contact's surface than the contact tolerates.
+    #[error(
+        "t = {time:.6e} s: contact {contact}: node {node} is {:.3} mm inside facet {facet} of surface {surface}, past the contact's bound of {:.3} mm (too soft a penalty, too large a step or a load the contact cannot hold)",
+        depth * 1e3,
+        bound * 1e3
+    )]
+    Penetration {
+        time: f64,
+        contact: String,
+        node: usize,
+        surface: String,
+        facet: usize,
+        depth: f64,
+        bound: f64,
+    },
     #[error("t = {time:.6e} s: {what} is not finite")]
     NonFinite { time: f64, what: String },
     /// The energy drift exceeded `control.energy_error_threshold`, or (threshold 1)

@@ -191,6 +191,7 @@ impl JointState {
         spring: SpringLaw,
         damping: f64,
         penalty_stiffness: Option<f64>,
+        reference: Option<V3>,
         bodies: &[Body],
     ) -> JointState {
         let b = &bodies[body_b];
@@ -242,7 +243,10 @@ impl JointState {
             m_eff * DEFAULT_PENALTY_FREQUENCY * DEFAULT_PENALTY_FREQUENCY / pairs.len() as f64,
         );
         let c = 2.0 * PENALTY_DAMPING_RATIO * (k * m_eff / pairs.len() as f64).sqrt();
-        let reference = perpendicular(&axis);
+        let reference = reference
+            .map(|r| r - axis * axis.dot(&r))
+            .and_then(|r| r.try_normalize(1e-12))
+            .unwrap_or_else(|| perpendicular(&axis));
         JointState {
             name,
             kind,

@@ -1,6 +1,7 @@
 //! The explicit FE engine (docs/model.md §6): see docs/fe-engine.md.
 
 mod assembly;
+pub mod contact;
 pub mod curve;
 pub mod deck;
 pub mod elements;
@@ -19,6 +20,7 @@ mod step;
 #[cfg(test)]
 pub(crate) mod test_models;
 
+pub use contact::ContactReport;
 pub use error::{DeckError, SimError};
 pub use forces::beam::BeamElement;
 pub use forces::muscle::Muscle;

@@ -36,6 +36,12 @@ pub struct Model {
     pub joints: Vec<Joint>,
     #[serde(default)]
     pub loads: Vec<Load>,
+    /// Faceted surfaces, addressed by name from `contacts`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub surfaces: Vec<Surface>,
+    /// Penalty contacts between nodes and surfaces (`fe/contact/`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub contacts: Vec<Contact>,
     #[serde(default)]
     pub outputs: Outputs,
     #[serde(default)]
@@ -340,9 +346,16 @@ pub enum Joint {
         spring: Option<JointSpring>,
         #[serde(default)]
         damping: f64,
-        /// Penalty stiffness [N/m]; default from the bodies' masses (docs).
+        /// Penalty stiffness [N/m]; default from the bodies' masses (docs). 0: no
+        /// constraint at all: the joint only measures θ and applies its spring and
+        /// damper (the angle sensor of a joint made of contacts and ligaments).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         penalty_stiffness: Option<f64>,
+        /// A direction fixed to B (initial configuration) whose projection on the
+        /// plane ⟂ `axis` measures θ; default any. On a hinge every choice gives the
+        /// same θ; on a joint free to leave its plane it says whose flexion θ is.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        reference: Option<Vector3<f64>>,
     },
     /// Ball joint at `point`.
     Spherical {
@@ -405,6 +418,82 @@ pub enum Load {
     },
 }
 
+/// A faceted surface: explicit `facets` (3 or 4 node indices each, counter-clockwise
+/// seen from the side the surface faces: the outward normal by the right-hand rule)
+/// and the exterior faces of the hexahedra of `parts` (their outward faces). Nodes
+/// slaved to a rigid body make a rigid surface.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Surface {
+    pub name: String,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub facets: Vec<Vec<usize>>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub parts: Vec<String>,
+}
+
+/// A penalty contact: the secondary nodes (`nodes`, or the nodes of surface
+/// `nodes_of`) may not enter `surface` (docs/fe-engine.md §12). With `two_way` (needs
+/// `nodes_of`) the nodes of `surface` may not enter `nodes_of` either: a
+/// surface-to-surface contact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Contact {
+    #[serde(default)]
+    pub name: String,
+    /// The main surface (its name).
+    pub surface: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nodes: Option<Vec<usize>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nodes_of: Option<String>,
+    #[serde(default)]
+    pub two_way: bool,
+    #[serde(default)]
+    pub penalty: Penalty,
+    /// Offset of the contact surface from the facets along their normal [m] (a
+    /// cartilage layer, a shell's half thickness); default 0.
+    #[serde(default)]
+    pub thickness: f64,
+    /// The deepest penetration tolerated [m] before the run stops naming the pair;
+    /// default: the thickness if it is positive, else a quarter of the shortest
+    /// facet edge of either side's surface.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_penetration: Option<f64>,
+    /// Coulomb friction coefficient (default 0: frictionless).
+    #[serde(default)]
+    pub friction: f64,
+    /// Sliding speed [m/s] below which friction is regularised (viscous); default 1 mm/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_velocity: Option<f64>,
+    /// Normal damping as a fraction of each pair's critical damping (default 0).
+    #[serde(default)]
+    pub damping_ratio: f64,
+}
+
+/// How a contact's penalty stiffness is set (docs/fe-engine.md §12).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Penalty {
+    /// The explicit codes' default: k = scale · K A²/V of the solid behind a facet
+    /// (K its bulk modulus, A the facet area, V the element volume), the smaller of
+    /// the main facet's and the secondary node's own faces' value where both exist.
+    Segment { scale: f64 },
+    /// An elastic layer (cartilage) of modulus `young` [Pa] and `thickness` [m]
+    /// between the surfaces: pressure E·d/h, so k = E A/h with A the secondary
+    /// node's share of its surface's area.
+    Layer { young: f64, thickness: f64 },
+    /// The same stiffness [N/m] for every node.
+    Stiffness(f64),
+}
+
+impl Default for Penalty {
+    /// LS-DYNA's default scale factor on the segment stiffness, 0.1.
+    fn default() -> Penalty {
+        Penalty::Segment { scale: 0.1 }
+    }
+}
+
 /// Requested time histories, recorded every `interval` [s] (and at t = 0).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -420,6 +509,8 @@ pub struct Outputs {
     pub joints: Vec<usize>,
     #[serde(default)]
     pub elements: Vec<usize>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub contacts: Vec<usize>,
     #[serde(default)]
     pub energies: bool,
 }

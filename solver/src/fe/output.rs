@@ -6,6 +6,7 @@ use std::io::Write;
 use std::path::Path;
 
 use crate::fe::assembly::{Elements, Nodes, Slot};
+use crate::fe::contact::ContactState;
 use crate::fe::energy::Energies;
 use crate::fe::error::SimError;
 use crate::fe::joints::JointState;
@@ -46,6 +47,18 @@ impl History {
         })
     }
 }
+
+/// What each requested contact records (`ContactReport`), in column order.
+const CONTACT_QUANTITIES: [&str; 8] = [
+    "normal_force",
+    "fx",
+    "fy",
+    "fz",
+    "friction_force",
+    "active",
+    "penetration",
+    "energy",
+];
 
 /// The column names of the requested outputs (docs/fe-engine.md §2): `time`, then
 /// per node, body, joint and element its quantities, then the energies.
@@ -92,6 +105,11 @@ pub(crate) fn columns(o: &Outputs, elements: &Elements) -> Vec<String> {
             c.push(format!("element{e}.{q}"));
         }
     }
+    for k in &o.contacts {
+        for q in CONTACT_QUANTITIES {
+            c.push(format!("contact{k}.{q}"));
+        }
+    }
     if o.energies {
         for q in [
             "energy_time",
@@ -100,6 +118,7 @@ pub(crate) fn columns(o: &Outputs, elements: &Elements) -> Vec<String> {
             "damping",
             "hourglass",
             "external",
+            "contact",
             "balance_error",
             "step_jump",
             "drift",
@@ -110,16 +129,26 @@ pub(crate) fn columns(o: &Outputs, elements: &Elements) -> Vec<String> {
     c
 }
 
+/// What a row is read from: the simulation's state.
+pub(crate) struct RowSources<'a> {
+    pub nodes: &'a Nodes,
+    pub bodies: &'a [Body],
+    pub joints: &'a [JointState],
+    pub elements: &'a Elements,
+    pub contacts: &'a [ContactState],
+    pub energies: &'a Energies,
+}
+
 /// One row of the requested outputs at `time`, in the order of [`columns`].
-pub(crate) fn row(
-    o: &Outputs,
-    time: f64,
-    nodes: &Nodes,
-    bodies: &[Body],
-    joints: &[JointState],
-    elements: &Elements,
-    energies: &Energies,
-) -> Vec<f64> {
+pub(crate) fn row(o: &Outputs, time: f64, state: &RowSources) -> Vec<f64> {
+    let RowSources {
+        nodes,
+        bodies,
+        joints,
+        elements,
+        contacts,
+        energies,
+    } = *state;
     let mut row = vec![time];
     for &n in &o.nodes {
         row.extend(nodes.x[n].iter().chain(nodes.v[n].iter()));
@@ -165,6 +194,17 @@ pub(crate) fn row(
             Slot::PointMass => {}
         }
     }
+    for &k in &o.contacts {
+        let r = &contacts[k].report;
+        row.extend([
+            r.normal_force,
+            r.force.x,
+            r.force.y,
+            r.force.z,
+            r.friction_force,
+        ]);
+        row.extend([r.active as f64, r.max_penetration, r.energy]);
+    }
     if o.energies {
         let e = energies;
         row.extend([
@@ -174,6 +214,7 @@ pub(crate) fn row(
             e.damping,
             e.hourglass,
             e.external,
+            e.contact,
             e.balance_error,
             e.step_jump,
             e.drift,
@@ -191,8 +232,8 @@ mod tests {
     #[test]
     fn columns_follow_the_documented_layout() {
         // docs/fe-engine.md §2: time; 6 per node, 18 per body, 10 per joint; per
-        // element 4 (muscle), 2 (discrete), 1 (hex8), 0 (point mass); 9 energies:
-        // 1 + 6 + 18 + 10 + 4 + 2 + 1 + 0 + 9 = 51 columns.
+        // element 4 (muscle), 2 (discrete), 1 (hex8), 0 (point mass); 10 energies:
+        // 1 + 6 + 18 + 10 + 4 + 2 + 1 + 0 + 10 = 52 columns.
         let elements = Elements {
             slots: vec![
                 Slot::Muscle(0),
@@ -208,10 +249,11 @@ mod tests {
             bodies: vec![0],
             joints: vec![1],
             elements: vec![0, 1, 2, 3],
+            contacts: vec![],
             energies: true,
         };
         let c = columns(&outputs, &elements);
-        assert_eq!(c.len(), 51);
+        assert_eq!(c.len(), 52);
         let at = |i: usize| c[i].as_str();
         assert_eq!(at(0), "time");
         assert_eq!((at(1), at(6)), ("node2.x", "node2.vz"));
@@ -223,7 +265,8 @@ mod tests {
         assert_eq!((at(35), at(38)), ("element0.force", "element0.activation"));
         assert_eq!((at(39), at(40)), ("element1.force", "element1.length"));
         assert_eq!(at(41), "element2.volume_ratio");
-        assert_eq!((at(42), at(50)), ("energy.energy_time", "energy.drift"));
+        assert_eq!((at(42), at(51)), ("energy.energy_time", "energy.drift"));
+        assert_eq!(at(48), "energy.contact");
     }
 
     #[test]

@@ -4,7 +4,8 @@
 //! One step, in the order of explicit codes (OpenRadioss `resol`):
 //!
 //! 1. **forces** at x_n (rates from v_{n−½}): solids, muscles, discrete elements,
-//!    beams, joints, loads; each element also reports its stable step (`forces/`);
+//!    beams, joints, contacts, loads; each element also reports its stable step
+//!    (`forces/`);
 //! 2. **time step** Δt_{n+½} = safety · min(element steps), bounded by `dt_max`,
 //!    shortened to land exactly on a requested time (`step/time_step.rs`);
 //! 3. **velocities** v_{n+½} = v_{n−½} + Δt_n M⁻¹ f_n, Δt_n = ½(Δt_{n−½} + Δt_{n+½})
@@ -21,11 +22,14 @@
 use nalgebra::Vector3;
 
 use crate::fe::assembly::{self, Assembly, Elements, Nodes, Slot};
+use crate::fe::contact::surface::SurfaceSet;
+use crate::fe::contact::{ContactReport, ContactState};
 use crate::fe::deck;
 use crate::fe::elements::muscle::PathPoint;
 use crate::fe::energy::{Energies, Energy};
 use crate::fe::error::SimError;
 use crate::fe::forces::beam::{add_beam_forces, BeamElement};
+use crate::fe::forces::contact::add_contact_forces;
 use crate::fe::forces::discrete::add_discrete_forces;
 use crate::fe::forces::external::add_external_forces;
 use crate::fe::forces::joint::add_joint_forces;
@@ -58,6 +62,8 @@ pub struct Simulation {
     elements: Elements,
     bodies: Vec<Body>,
     joints: Vec<JointState>,
+    surfaces: Vec<SurfaceSet>,
+    contacts: Vec<ContactState>,
     energy: Energy,
     /// Stable step estimate (before the safety factor) and the element that sets it.
     stable: StableStep,
@@ -68,6 +74,7 @@ pub struct Simulation {
     scratch_gradients: Vec<V3>,
     scratch_joint_forces: Vec<JointForce>,
     scratch_joint_moments: Vec<(Option<usize>, V3, V3)>,
+    scratch_body_modes: Vec<(f64, f64)>,
     /// Where the time goes, if asked ([`Simulation::enable_profile`]).
     profile: Option<Box<StepProfile>>,
 }
@@ -86,6 +93,8 @@ impl Simulation {
             elements,
             bodies,
             joints,
+            surfaces,
+            contacts,
             added_mass,
         } = assembly::assemble(model)?;
         let history = History {
@@ -103,6 +112,8 @@ impl Simulation {
             elements,
             bodies,
             joints,
+            surfaces,
+            contacts,
             energy: Energy::default(),
             stable: StableStep::default(),
             added_mass,
@@ -112,6 +123,7 @@ impl Simulation {
             scratch_gradients: Vec::new(),
             scratch_joint_forces: Vec::new(),
             scratch_joint_moments: Vec::new(),
+            scratch_body_modes: Vec::new(),
             profile: None,
         };
         sim.ensure_forces()?;
@@ -196,6 +208,26 @@ impl Simulation {
                 what: "joint",
                 index: joint,
             })
+    }
+    /// What contact `contact` carries at the current state: forces, pairs in
+    /// contact, the deepest penetration, the penalty energy.
+    pub fn contact_report(&mut self, contact: usize) -> Result<ContactReport, SimError> {
+        self.ensure_forces()?;
+        self.contacts
+            .get(contact)
+            .map(|c| c.report)
+            .ok_or(SimError::NoSuch {
+                what: "contact",
+                index: contact,
+            })
+    }
+    /// Index of the contact with this name (an unnamed one is `contacts[i]`).
+    pub fn contact_by_name(&self, name: &str) -> Option<usize> {
+        self.contacts.iter().position(|c| c.name == name)
+    }
+    /// The deepest penetration tolerated by contact `contact` [m].
+    pub fn contact_bound(&self, contact: usize) -> Option<f64> {
+        self.contacts.get(contact).map(|c| c.bound)
     }
     /// Index of the first joint with this name.
     pub fn joint_by_name(&self, name: &str) -> Option<usize> {
@@ -398,11 +430,14 @@ impl Simulation {
         let row = output::row(
             &self.model.outputs,
             self.time,
-            &self.nodes,
-            &self.bodies,
-            &self.joints,
-            &self.elements,
-            &self.energy.current,
+            &output::RowSources {
+                nodes: &self.nodes,
+                bodies: &self.bodies,
+                joints: &self.joints,
+                elements: &self.elements,
+                contacts: &self.contacts,
+                energies: &self.energy.current,
+            },
         );
         self.history.rows.push(row);
         self.output_count += 1;
@@ -512,6 +547,22 @@ impl Simulation {
             &mut self.scratch_joint_moments,
         );
         watch.lap(p.as_mut().map(|p| &mut p.joints), self.joints.len());
+        if !self.contacts.is_empty() {
+            add_contact_forces(
+                &mut self.contacts,
+                &self.surfaces,
+                &at,
+                &mut self.forces,
+                &mut self.stable,
+                &mut self.scratch_body_modes,
+            )?;
+            let nodes: usize = self
+                .contacts
+                .iter()
+                .flat_map(|c| c.passes.iter().map(|p| p.nodes.len()))
+                .sum();
+            watch.lap(p.as_mut().map(|p| &mut p.contacts), nodes);
+        }
         add_external_forces(&self.model.loads, &at, &mut self.forces);
         watch.lap(p.as_mut().map(|p| &mut p.loads), self.model.loads.len());
         if let Some(p) = p {

@@ -109,6 +109,9 @@ pub fn timeseries_table(r: &RunResult) -> Table {
             t.push("rig_spring_force_n", f.clone());
         }
     }
+    for (name, column) in tr.elbow.iter().flat_map(|e| e.columns()) {
+        t.push(name.clone(), column.clone());
+    }
     t
 }
 

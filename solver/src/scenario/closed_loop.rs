@@ -19,6 +19,7 @@ use serde_json::{json, Map, Value};
 use super::analysis::muscle_moment;
 use super::table3::{ClosedLoopLoad, ElbowJoint, Gains, Kind, LowerArm};
 use super::{lookup, round, run_output, RunResult, ScenarioError, Trace};
+use crate::arm::contact_elbow::ContactElbowParams;
 use crate::arm::deformable::DeformableArmParams;
 use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, LowerArmModel, VolunteerRig};
 use crate::arm::ArmModel;
@@ -73,9 +74,14 @@ pub struct ClosedLoopScenario {
     /// `rigid` (one body) or `deformable` (the generated FE forearm; docs/deformable-arm.md).
     #[serde(default = "default_lower_arm")]
     pub lower_arm: LowerArm,
-    /// Only `revolute` for now.
+    /// `revolute` (a hinge) or `contact` (bones in contact held by ligaments;
+    /// docs/contact-elbow.md).
     #[serde(default = "default_elbow")]
     pub elbow_joint: ElbowJoint,
+    /// The contact elbow's parameters (`ContactElbowParams`, docs/contact-elbow.md
+    /// §5; fields left out keep their defaults). Only with the contact elbow.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_elbow: Option<ContactElbowParams>,
     /// Add the 0.4 kg hand mass (29–34).
     #[serde(default)]
     pub hand_mass: bool,
@@ -128,8 +134,7 @@ fn default_pulse_start() -> f64 {
 }
 
 impl ClosedLoopScenario {
-    /// Table 3 row `id` (26, 27 and 29–33 run here; 28 and 34 need the contact
-    /// elbow, which is not implemented yet).
+    /// Table 3 row `id` (26–34).
     pub fn table3(id: u32) -> Result<ClosedLoopScenario, ScenarioError> {
         let sim = lookup(id).ok_or(ScenarioError::NoSuchSimulation { id })?;
         let Kind::ClosedLoop {
@@ -145,14 +150,6 @@ impl ClosedLoopScenario {
                 sim.load_case
             )));
         };
-        // 28 and 34 need the contact elbow, which is not implemented yet.
-        if paper_elbow != ElbowJoint::Revolute {
-            return Err(ScenarioError::NotImplemented {
-                id,
-                load_case: sim.load_case,
-                what: "the contact elbow",
-            });
-        }
         Ok(ClosedLoopScenario {
             id: Some(id),
             load_case: sim.load_case.to_string(),
@@ -163,7 +160,9 @@ impl ClosedLoopScenario {
             // Table 3's lower arm: deformable for 26, 27 and 33, rigid for the rest
             // (`--lower-arm` overrides it).
             lower_arm: paper_lower_arm,
-            elbow_joint: ElbowJoint::Revolute,
+            // Table 3's elbow: the contact elbow for 28 and 34 (`--elbow` overrides it).
+            elbow_joint: paper_elbow,
+            contact_elbow: None,
             hand_mass: added_mass_kg > 0.0,
             // The damper stabilises the feedback loop; without feedback (26: all
             // gains 0) it would only change what the fall shows.
@@ -216,6 +215,16 @@ impl ClosedLoopScenario {
                     .into());
             }
         }
+        if let Some(p) = &self.contact_elbow {
+            if self.elbow_joint != ElbowJoint::Contact {
+                return Err(
+                    "contact_elbow: the parameters are for the contact elbow, but \
+                     elbow_joint is revolute"
+                        .into(),
+                );
+            }
+            p.validate().map_err(|e| e.to_string())?;
+        }
         if self.deformable_arm.is_some() && self.lower_arm != LowerArm::Deformable {
             return Err(format!(
                 "deformable_arm: the generator's parameters are for the deformable lower arm, \
@@ -260,9 +269,6 @@ impl ClosedLoopScenario {
                 return Err(format!("reference_deg: {r} must be in (0, 180)"));
             }
         }
-        if self.elbow_joint != ElbowJoint::Revolute {
-            return Err("elbow_joint: only \"revolute\" is implemented (the contact elbow is not implemented yet)".into());
-        }
         Ok(())
     }
 }
@@ -292,6 +298,8 @@ pub struct ClosedLoopOptions {
     pub elbow_damping: Option<f64>,
     /// The lower arm instead of the scenario's.
     pub lower_arm: Option<LowerArm>,
+    /// The elbow instead of the scenario's.
+    pub elbow: Option<ElbowJoint>,
     /// Mesh files of the deformable lower arm: the folder and the interval [s]
     /// (`report::mesh`; nothing is written for the rigid arm).
     pub mesh: Option<(std::path::PathBuf, f64)>,
@@ -312,6 +320,7 @@ impl Default for ClosedLoopOptions {
             gains: None,
             elbow_damping: None,
             lower_arm: None,
+            elbow: None,
             mesh: None,
             profile: false,
             progress: false,
@@ -374,6 +383,7 @@ pub fn run_with(
         gains: opts.gains.unwrap_or(s.gains),
         elbow_damping_nms_per_rad: opts.elbow_damping.unwrap_or(s.elbow_damping_nms_per_rad),
         lower_arm: opts.lower_arm.unwrap_or(s.lower_arm),
+        elbow_joint: opts.elbow.unwrap_or(s.elbow_joint),
         ..s.clone()
     };
     s.validate().map_err(ScenarioError::Options)?;
@@ -414,6 +424,7 @@ pub fn run_with(
                 Some(p) => LowerArmModel::Deformable(Box::new(p.clone())),
                 None => s.lower_arm.fe_model(),
             },
+            elbow: s.elbow_joint.fe_model(s.contact_elbow.as_ref()),
             ..FeArmOptions::default()
         },
     )?;
@@ -507,7 +518,7 @@ fn to_trace(arm: &ArmModel, tr: ClosedLoopTrace) -> Trace {
         muscle_length: Vec::new(),
         steps: tr.fe_steps,
         wall_time_s: tr.wall_time_s,
-        max_energy_drift: f64::NAN,
+        max_energy_drift: tr.energy_drift_max,
         closed_loop: Some(super::ClosedLoopColumns {
             moment_demand: tr.moment_demand,
             flexor_excitation: tr.flexor_excitation,
@@ -516,6 +527,7 @@ fn to_trace(arm: &ArmModel, tr: ClosedLoopTrace) -> Trace {
             damper_moment: tr.damper_moment,
         }),
         stopped: tr.stopped,
+        elbow: tr.elbow,
     }
 }
 
@@ -556,6 +568,9 @@ fn summarize(
         m.insert("deformable_arm".into(), json!(p));
     }
     m.insert("elbow_joint".into(), json!(s.elbow_joint));
+    if let Some(p) = &s.contact_elbow {
+        m.insert("contact_elbow".into(), json!(p));
+    }
     m.insert("hand_mass".into(), json!(s.hand_mass));
     m.insert("controller".into(), json!(link));
     m.insert(
@@ -633,5 +648,13 @@ fn summarize(
         "real_time_factor".into(),
         round(stop / tr.wall_time_s.max(1e-12), 2),
     );
+    m.insert(
+        "energy_balance_error_max".into(),
+        json!(tr.energy_balance_error_max),
+    );
+    m.insert("energy_drift_max".into(), json!(tr.energy_drift_max));
+    if let Some(e) = &tr.elbow {
+        m.extend(e.summary());
+    }
     m
 }

@@ -71,12 +71,6 @@ pub const ACTIVATION_RAMP_S: f64 = 0.05;
 pub enum ScenarioError {
     #[error("simulation {id} does not exist (Table 3 has 1–34)")]
     NoSuchSimulation { id: u32 },
-    #[error("simulation {id} ({load_case}) needs {what}, which is not implemented yet")]
-    NotImplemented {
-        id: u32,
-        load_case: &'static str,
-        what: &'static str,
-    },
     #[error("{}: {message}", path.display())]
     File {
         path: std::path::PathBuf,
@@ -125,6 +119,9 @@ pub struct RunOptions {
     /// The lower arm instead of Table 3's (None: the table's, rigid for 1–25 and
     /// 29–32, deformable for 26, 27 and 33).
     pub lower_arm: Option<LowerArm>,
+    /// The elbow instead of Table 3's (None: the table's, the contact elbow for 28
+    /// and 34, the hinge for the rest).
+    pub elbow: Option<ElbowJoint>,
     /// Mesh files of a deformable lower arm, open loop or closed: the folder and the
     /// interval [s] (`report::mesh`; nothing for the rigid arm). A closed-loop row
     /// takes this, or else `closed_loop.mesh`.
@@ -142,6 +139,7 @@ impl Default for RunOptions {
             duration_scale: 1.0,
             closed_loop: ClosedLoopOptions::default(),
             lower_arm: None,
+            elbow: None,
             mesh: None,
             progress: false,
         }
@@ -190,6 +188,9 @@ pub struct Trace {
     pub stopped: Option<crate::cosim::master::Stopped>,
     /// The controller's side of a closed-loop run.
     pub closed_loop: Option<ClosedLoopColumns>,
+    /// The contact elbow's samples (out-of-plane motion, contacts, ligaments), when
+    /// the arm has one: columns written after the others, figures in the summary.
+    pub elbow: Option<crate::arm::contact_elbow::record::ElbowRecorder>,
 }
 
 /// What a closed-loop run records besides the open-loop columns (one value per sample).
@@ -262,6 +263,10 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
             "lower_arm".into(),
             json!(opts.lower_arm.unwrap_or(LowerArm::Rigid)),
         );
+        summary.insert(
+            "elbow_joint".into(),
+            json!(opts.elbow.unwrap_or(ElbowJoint::Revolute)),
+        );
     }
     let trace = match sim.kind {
         Kind::ClosedLoop { .. } => {
@@ -274,6 +279,7 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
                         .unwrap_or(scenario.duration_s * opts.duration_scale),
                 ),
                 lower_arm: opts.lower_arm.or(opts.closed_loop.lower_arm),
+                elbow: opts.elbow.or(opts.closed_loop.elbow),
                 mesh: opts.mesh.clone().or_else(|| opts.closed_loop.mesh.clone()),
                 progress: opts.progress || opts.closed_loop.progress,
                 ..opts.closed_loop.clone()
@@ -296,6 +302,9 @@ pub fn run(arm: &ArmModel, id: u32, opts: &RunOptions) -> Result<RunResult, Scen
     summary.insert("wall_time_s".into(), round(trace.wall_time_s, 4));
     summary.insert("dt_s".into(), json!(opts.dt));
     summary.insert("max_energy_drift".into(), json!(trace.max_energy_drift));
+    if let Some(e) = &trace.elbow {
+        summary.extend(e.summary());
+    }
     // A run the FE model ended early keeps the samples up to there (its figures of
     // merit are of that part only) and says so.
     summary.insert("complete".into(), json!(trace.stopped.is_none()));

@@ -8,7 +8,10 @@
 use std::time::Instant;
 
 use super::analysis::muscle_moment;
-use super::{run_output, LowerArm, Profile, RunOptions, ScenarioError, Schedule, Trace};
+use super::{
+    run_output, ElbowJoint, LowerArm, Profile, RunOptions, ScenarioError, Schedule, Trace,
+};
+use crate::arm::contact_elbow::record::ElbowRecorder;
 use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, ELBOW_JOINT, LOWER_ARM_BODY};
 use crate::arm::ArmModel;
 use crate::cosim::master::Stopped;
@@ -70,6 +73,7 @@ pub fn run_prescribed(
             gravity: false,
             dt_max: opts.dt,
             lower_arm: opts.lower_arm.unwrap_or(LowerArm::Rigid).fe_model(),
+            elbow: opts.elbow.unwrap_or(ElbowJoint::Revolute).fe_model(None),
             ..FeArmOptions::default()
         },
     )?;
@@ -79,6 +83,7 @@ pub fn run_prescribed(
     let mut tr = Trace {
         muscle_force: vec![Vec::new(); n_muscles],
         muscle_length: vec![Vec::new(); n_muscles],
+        elbow: ElbowRecorder::new(&fe, &sim),
         ..Trace::default()
     };
     let n_samples = (duration / opts.sample_interval).round() as usize;
@@ -134,8 +139,14 @@ pub fn run_prescribed(
             },
         })?;
         let t_r = body.reaction_time;
-        let reaction = fe.axis.dot(&body.reaction_moment_about(&fe.axis_point));
-        let moment = fe.inertia_about_axis * profile.acceleration(t_r) - reaction;
+        // The drive's moment on the lower arm: the constraint's reaction on the hinge,
+        // the torsional coupling's on the contact elbow (its moment on B is minus
+        // the joint's resisting moment).
+        let drive = match fe.drive_joint {
+            None => fe.axis.dot(&body.reaction_moment_about(&fe.axis_point)),
+            Some(j) => -sim.joint_report(j).map_err(sim_err)?.moment,
+        };
+        let moment = fe.inertia_about_axis * profile.acceleration(t_r) - drive;
         let report = sim.joint_report(ELBOW_JOINT).map_err(sim_err)?;
         tr.time.push(t);
         tr.angle.push(report.angle);
@@ -151,6 +162,9 @@ pub fn run_prescribed(
             tr.muscle_length[i].push(sim.muscle(e).map_or(f64::NAN, |m| m.length));
         }
         tr.max_energy_drift = tr.max_energy_drift.max(sim.energies().drift);
+        if let Some(e) = tr.elbow.as_mut() {
+            e.record(&mut sim).map_err(sim_err)?;
+        }
     }
     bar.finish_and_clear();
     let muscles = muscle_moment(arm, &tr.muscle_force, &tr.angle);

@@ -77,6 +77,29 @@ pub enum LowerArm {
     Deformable,
 }
 
+impl ElbowJoint {
+    pub fn name(self) -> &'static str {
+        match self {
+            ElbowJoint::Revolute => "revolute",
+            ElbowJoint::Contact => "contact",
+        }
+    }
+
+    /// The FE arm's elbow: the hinge, or the contact elbow with these parameters
+    /// (None: the defaults).
+    pub fn fe_model(
+        self,
+        params: Option<&crate::arm::contact_elbow::ContactElbowParams>,
+    ) -> crate::arm::fe_model::ElbowModel {
+        match self {
+            ElbowJoint::Revolute => crate::arm::fe_model::ElbowModel::Revolute,
+            ElbowJoint::Contact => crate::arm::fe_model::ElbowModel::Contact(Box::new(
+                params.cloned().unwrap_or_default(),
+            )),
+        }
+    }
+}
+
 impl LowerArm {
     /// `rigid` or `deformable` (as the CLI and scenario files spell it).
     pub fn name(self) -> &'static str {

@@ -3,7 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use solver::scenario::{ClosedLoopOptions, ControllerChoice, Gains, LowerArm, RunOptions};
+use solver::scenario::{
+    ClosedLoopOptions, ControllerChoice, ElbowJoint, Gains, LowerArm, RunOptions,
+};
 
 /// How a closed-loop run couples the FE arm with the controller (`run`, `matrix`,
 /// `bench`).
@@ -58,6 +60,11 @@ pub(crate) struct RunArgs {
     /// 26, 27 and 33): one rigid body, or the generated FE forearm.
     #[arg(long, value_enum)]
     lower_arm: Option<LowerArmArg>,
+    /// The elbow instead of Table 3's (the contact elbow for 28 and 34, the hinge
+    /// for the rest): a revolute joint, or bones in contact held by ligaments (needs
+    /// the deformable lower arm).
+    #[arg(long, value_enum)]
+    elbow: Option<ElbowArg>,
     /// Deformable lower arm: write the deformed mesh to <out>/sim<id>/mesh/ (VTU files
     /// and mesh.pvd for ParaView) every SECONDS of simulated time; 0 = none.
     #[arg(long, value_name = "SECONDS", default_value_t = 0.01)]
@@ -72,6 +79,21 @@ pub(crate) struct RunArgs {
 pub(crate) enum LowerArmArg {
     Rigid,
     Deformable,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ElbowArg {
+    Revolute,
+    Contact,
+}
+
+impl ElbowArg {
+    pub(crate) fn table3(self) -> ElbowJoint {
+        match self {
+            ElbowArg::Revolute => ElbowJoint::Revolute,
+            ElbowArg::Contact => ElbowJoint::Contact,
+        }
+    }
 }
 
 impl LowerArmArg {
@@ -127,11 +149,13 @@ impl RunArgs {
                 gains,
                 elbow_damping: self.elbow_damping,
                 lower_arm: self.lower_arm.map(LowerArmArg::table3),
+                elbow: self.elbow.map(ElbowArg::table3),
                 mesh: None,
                 profile: false,
                 progress: false,
             },
             lower_arm: self.lower_arm.map(LowerArmArg::table3),
+            elbow: self.elbow.map(ElbowArg::table3),
             ..RunOptions::default()
         })
     }

@@ -75,9 +75,9 @@ enum Command {
     /// Run several simulations in parallel and write <out>/report.md with figures.
     Matrix {
         /// Simulations to run: a list of ids and ranges, e.g. `1-25` or `1,5-13,20`; the
-        /// default is every implemented one (28 and 34 need the contact elbow; 26, 27
-        /// and 33 run the deformable lower arm, minutes each).
-        #[arg(long, value_name = "LIST", default_value = "1-27,29-33")]
+        /// default is all of Table 3 (26, 27 and 33 run the deformable lower arm, 28
+        /// and 34 the contact elbow on it: minutes each, 28 the longest).
+        #[arg(long, value_name = "LIST", default_value = "1-34")]
         sims: String,
         /// Worker threads (default: the number of cores).
         #[arg(long, value_name = "N")]

@@ -4,12 +4,14 @@
 //! Every element becomes its run-time form and lumps its mass onto its nodes
 //! (`elements.rs`), rigid bodies take their mass and inertia from the final node
 //! masses, via points and beam ends on bodies become body-frame offsets, and joints are set up in
-//! the initial configuration. What the deck checks cannot see (a free node that
+//! the initial configuration; surfaces and contacts are built (`contact/`). What the deck checks cannot see (a free node that
 //! something acts on but has no mass, a massless free body) is an error naming the
 //! deck path.
 
 use nalgebra::Vector3;
 
+use crate::fe::contact::surface::{build_surfaces, SurfaceSet};
+use crate::fe::contact::{build_contact, ContactState};
 use crate::fe::deck;
 use crate::fe::error::SimError;
 use crate::fe::forces::beam::BeamElement;
@@ -67,6 +69,8 @@ pub(crate) struct Assembly {
     pub elements: Elements,
     pub bodies: Vec<Body>,
     pub joints: Vec<JointState>,
+    pub surfaces: Vec<SurfaceSet>,
+    pub contacts: Vec<ContactState>,
     /// Mass added by mass scaling [kg].
     pub added_mass: f64,
 }
@@ -119,6 +123,23 @@ pub(crate) fn assemble(model: &Model) -> Result<Assembly, SimError> {
             tally.used[*node] = true;
         }
     }
+    let surfaces = build_surfaces(model, &x)?;
+    let contacts = model
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(c, def)| build_contact(model, c, def, &surfaces))
+        .collect::<Result<Vec<_>, _>>()?;
+    // Contact forces act on the secondary nodes and the main facets' corners.
+    for contact in &contacts {
+        for pass in &contact.passes {
+            pass.nodes.iter().for_each(|&n| tally.used[n] = true);
+            surfaces[pass.main]
+                .nodes
+                .iter()
+                .for_each(|&n| tally.used[n] = true);
+        }
+    }
     let integrated = integrated_nodes(&tally.mass, &owner, &tally.used)?;
     let joints = model.joints.iter().map(|j| joint(j, &bodies)).collect();
     Ok(Assembly {
@@ -132,6 +153,8 @@ pub(crate) fn assemble(model: &Model) -> Result<Assembly, SimError> {
         elements,
         bodies,
         joints,
+        surfaces,
+        contacts,
         added_mass: tally.added_mass,
     })
 }
@@ -189,12 +212,13 @@ fn integrated_nodes(
 /// A joint in the initial configuration.
 fn joint(j: &Joint, bodies: &[Body]) -> JointState {
     // What only a hinge has: its axis, angle, spring and damper.
-    let (kind, axis, initial_angle, spring, damping) = match j {
+    let (kind, axis, initial_angle, spring, damping, reference) = match j {
         Joint::Revolute {
             axis,
             initial_angle,
             spring,
             damping,
+            reference,
             ..
         } => (
             JointKind::Revolute,
@@ -202,9 +226,10 @@ fn joint(j: &Joint, bodies: &[Body]) -> JointState {
             *initial_angle,
             SpringLaw::from_def(spring.as_ref()),
             *damping,
+            *reference,
         ),
-        Joint::Spherical { .. } => (JointKind::Spherical, None, 0.0, SpringLaw::None, 0.0),
-        Joint::Locked { .. } => (JointKind::Locked, None, 0.0, SpringLaw::None, 0.0),
+        Joint::Spherical { .. } => (JointKind::Spherical, None, 0.0, SpringLaw::None, 0.0, None),
+        Joint::Locked { .. } => (JointKind::Locked, None, 0.0, SpringLaw::None, 0.0, None),
     };
     let (Joint::Revolute {
         name,
@@ -239,6 +264,7 @@ fn joint(j: &Joint, bodies: &[Body]) -> JointState {
         spring,
         damping,
         *penalty_stiffness,
+        reference,
         bodies,
     )
 }

@@ -78,6 +78,7 @@ mod tests {
             spring,
             0.3,
             None,
+            None,
             &bodies,
         );
         bodies[0].orientation = UnitQuaternion::from_axis_angle(&V3::z_axis(), 0.2);

@@ -14,9 +14,11 @@
 //! - `discrete.rs`: springs and dampers between two nodes;
 //! - `beam.rs`: beams between two rigid bodies (forces and moments on the bodies);
 //! - `joint.rs`: penalty pairs and joint springs/dampers on the bodies;
+//! - `contact.rs`: penalty contact of nodes against faceted surfaces;
 //! - `external.rs`: gravity, nodal and body loads.
 
 pub(crate) mod beam;
+pub(crate) mod contact;
 pub(crate) mod discrete;
 pub(crate) mod external;
 pub(crate) mod joint;

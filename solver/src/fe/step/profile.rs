@@ -50,6 +50,9 @@ pub struct StepProfile {
     pub beams: PhaseTime,
     /// Penalty joints.
     pub joints: PhaseTime,
+    /// Contacts (search and forces); `cycles` = secondary nodes evaluated.
+    #[serde(default)]
+    pub contacts: PhaseTime,
     /// Loads and gravity.
     pub loads: PhaseTime,
     /// Central-difference update of nodes and rigid bodies, the commit of the viscous
@@ -70,6 +73,7 @@ impl StepProfile {
             self.discretes,
             self.beams,
             self.joints,
+            self.contacts,
             self.loads,
             self.update,
             self.output,

@@ -9,7 +9,7 @@
 use nalgebra::Vector3;
 
 use crate::fe::assembly::Nodes;
-use crate::fe::energy::{Category, Energy, CATEGORIES};
+use crate::fe::energy::{Category, Energy, ALL_CATEGORIES, CATEGORIES};
 use crate::fe::forces::Forces;
 use crate::fe::rigid::{Body, Wrench};
 
@@ -107,15 +107,7 @@ pub(crate) fn update_velocities(
         kinetic += body.kinetic_energy(&v_whole, &w_whole);
         jump += jump_weight * body.kinetic_energy(&(v_after - v_before), &(w_after - w_before));
     }
-    for (c, cat) in [
-        Category::Internal,
-        Category::Damping,
-        Category::Hourglass,
-        Category::External,
-    ]
-    .into_iter()
-    .enumerate()
-    {
+    for (c, cat) in ALL_CATEGORIES.into_iter().enumerate() {
         energy.add_work(cat, before[c], after[c]);
     }
     // The viscous solids' dissipation over the step that ended at t_n (skipped when

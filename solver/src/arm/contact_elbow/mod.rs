@@ -1,0 +1,353 @@
+//! The contact elbow (docs/contact-elbow.md): no hinge; the ulna's trochlear notch
+//! rides on the humeral trochlea and the radial head on the capitulum through
+//! frictionless penalty contact with a cartilage layer, held by the collateral
+//! ligaments. The controller still sees one angle: the ulna's flexion relative to
+//! the humerus measured about the elbow axis (a revolute joint without constraint,
+//! `fe_model.rs`), and the motion out of the flexion plane is reported.
+//!
+//! - `articular.rs`: the four surfaces;
+//! - `ligaments.rs`: the bundles, their sites and their law;
+//! - `kinematics.rs`: the motion out of the flexion plane from the bone frames;
+//! - `record.rs`: what a run records of it (time-history columns, summary);
+//! - this file: the parameters and the pieces as engine data.
+
+pub mod articular;
+pub mod kinematics;
+pub mod ligaments;
+pub mod record;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::arm::deformable::ForearmFrame;
+use crate::fe::model::{Contact, Element, ForceLaw, Node, Penalty, Surface};
+use articular::Spool;
+use ligaments::Bone;
+
+type V3 = Vector3<f64>;
+
+/// The contact elbow's parameters; every length in metres. Defaults and their
+/// sources: docs/contact-elbow.md §5.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContactElbowParams {
+    /// Radius of the trochlea at its groove's bottom.
+    pub trochlea_radius: f64,
+    /// Width of the trochlea along the axis.
+    pub trochlea_width: f64,
+    /// Profile radius of the trochlear groove (its concavity along the axis, which
+    /// centres the notch and resists varus–valgus tilt).
+    pub trochlea_groove_radius: f64,
+    /// Lateral offset of the trochlea's centre from the elbow axis point.
+    pub trochlea_lateral: f64,
+    /// Sagittal radius of the capitulum (Sabo et al. 2011: 11.6 mm).
+    pub capitulum_radius: f64,
+    /// Articular cartilage of both sides together: thickness and modulus of the
+    /// layer the penalty stands for (pressure = E · penetration / thickness).
+    pub cartilage_thickness: f64,
+    pub cartilage_young: f64,
+    /// Damping of the contact's normal motion, a fraction of critical.
+    pub cartilage_damping_ratio: f64,
+    /// The arc of the trochlea the notch covers, and its centre's angle in the
+    /// flexion plane from the forearm axis towards anterior (negative: posterior).
+    pub notch_arc_deg: f64,
+    pub notch_centre_deg: f64,
+    /// Half-angle of the radial head's dish about the radius's axis.
+    pub dish_half_angle_deg: f64,
+    /// Facets: the trochlea all round × across, the notch over its arc × across.
+    pub trochlea_facets: [usize; 2],
+    pub notch_facets: [usize; 2],
+    /// Multiplies every ligament's stiffness (1 = the bundles' values).
+    pub ligament_stiffness_scale: f64,
+}
+
+impl Default for ContactElbowParams {
+    fn default() -> ContactElbowParams {
+        ContactElbowParams {
+            trochlea_radius: 0.010,
+            trochlea_width: 0.020,
+            trochlea_groove_radius: 0.020,
+            trochlea_lateral: 0.0,
+            capitulum_radius: 0.0116,
+            cartilage_thickness: 0.002,
+            cartilage_young: 10e6,
+            cartilage_damping_ratio: 0.2,
+            notch_arc_deg: 190.0,
+            notch_centre_deg: -45.0,
+            dish_half_angle_deg: 40.0,
+            trochlea_facets: [48, 8],
+            notch_facets: [24, 8],
+            ligament_stiffness_scale: 1.0,
+        }
+    }
+}
+
+/// A parameter out of range, named.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("contact elbow: {parameter}: {message}")]
+pub struct ContactElbowError {
+    pub parameter: String,
+    pub message: String,
+}
+
+fn invalid(parameter: &str, message: String) -> ContactElbowError {
+    ContactElbowError {
+        parameter: parameter.into(),
+        message,
+    }
+}
+
+impl ContactElbowParams {
+    pub fn validate(&self) -> Result<(), ContactElbowError> {
+        for (name, v) in [
+            ("trochlea_radius", self.trochlea_radius),
+            ("trochlea_width", self.trochlea_width),
+            ("trochlea_groove_radius", self.trochlea_groove_radius),
+            ("capitulum_radius", self.capitulum_radius),
+            ("cartilage_thickness", self.cartilage_thickness),
+            ("cartilage_young", self.cartilage_young),
+            ("notch_arc_deg", self.notch_arc_deg),
+            ("dish_half_angle_deg", self.dish_half_angle_deg),
+            ("ligament_stiffness_scale", self.ligament_stiffness_scale),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(name, format!("{v} must be positive")));
+            }
+        }
+        for (name, v) in [
+            ("trochlea_lateral", self.trochlea_lateral),
+            ("notch_centre_deg", self.notch_centre_deg),
+            ("cartilage_damping_ratio", self.cartilage_damping_ratio),
+        ] {
+            if !v.is_finite() {
+                return Err(invalid(name, format!("{v} must be finite")));
+            }
+        }
+        if self.cartilage_damping_ratio < 0.0 {
+            return Err(invalid(
+                "cartilage_damping_ratio",
+                format!("{} must be >= 0", self.cartilage_damping_ratio),
+            ));
+        }
+        if self.trochlea_groove_radius <= 0.5 * self.trochlea_width {
+            return Err(invalid(
+                "trochlea_groove_radius",
+                format!(
+                    "{} must exceed half the trochlea's width ({})",
+                    self.trochlea_groove_radius,
+                    0.5 * self.trochlea_width
+                ),
+            ));
+        }
+        if self.notch_arc_deg >= 360.0 {
+            return Err(invalid(
+                "notch_arc_deg",
+                format!("{} must be below 360", self.notch_arc_deg),
+            ));
+        }
+        if self.dish_half_angle_deg >= 80.0 {
+            return Err(invalid(
+                "dish_half_angle_deg",
+                format!("{} must be below 80", self.dish_half_angle_deg),
+            ));
+        }
+        for (name, f, min) in [
+            ("trochlea_facets", self.trochlea_facets, [8, 1]),
+            ("notch_facets", self.notch_facets, [2, 1]),
+        ] {
+            if f[0] < min[0] || f[1] < min[1] || f[0] * f[1] > 100_000 {
+                return Err(invalid(
+                    name,
+                    format!("{f:?} must be at least {min:?} and at most 100 000 facets"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn spool(&self) -> Spool {
+        Spool {
+            lateral: self.trochlea_lateral,
+            radius: self.trochlea_radius,
+            width: self.trochlea_width,
+            groove: self.trochlea_groove_radius,
+        }
+    }
+}
+
+/// Where the pieces go in the model.
+pub struct Bodies {
+    pub humerus: usize,
+    pub ulna: usize,
+    pub radial_head: usize,
+}
+
+/// The contact elbow as engine data, node indices from `first_node` on.
+#[derive(Clone, Debug, Default)]
+pub struct ContactElbowParts {
+    pub nodes: Vec<Node>,
+    /// (body, node): the nodes each bone carries.
+    pub slaved: Vec<(usize, usize)>,
+    pub surfaces: Vec<Surface>,
+    pub contacts: Vec<Contact>,
+    /// The ligament fibres (tension-only springs), part `ligament`.
+    pub elements: Vec<Element>,
+    /// Per bundle: its name, the indices of its fibres in `elements`, its failure load.
+    pub bundles: Vec<(String, Vec<usize>, Option<f64>)>,
+}
+
+/// Surface and contact names.
+pub const TROCHLEA: &str = "trochlea";
+pub const NOTCH: &str = "trochlear_notch";
+pub const CAPITULUM: &str = "capitulum";
+pub const DISH: &str = "radial_head";
+pub const ULNOHUMERAL: &str = "ulnohumeral";
+pub const RADIOCAPITELLAR: &str = "radiocapitellar";
+pub const LIGAMENT_PART: &str = "ligament";
+
+/// Builds the pieces in the forearm frame at θ0; `place` carries a lower-arm point
+/// from θ0 to the run's starting posture (humerus points stay). `radial_head` is the
+/// centre of the radial head's proximal face at θ0: the capitulum sits on the elbow
+/// axis level with it, and the dish looks from the capitulum's centre towards it.
+pub fn contact_elbow_parts(
+    frame: &ForearmFrame,
+    p: &ContactElbowParams,
+    radial_head: &V3,
+    place: &dyn Fn(&V3) -> V3,
+    first_node: usize,
+    bodies: &Bodies,
+) -> Result<ContactElbowParts, ContactElbowError> {
+    p.validate()?;
+    let spool = p.spool();
+    let h = p.cartilage_thickness;
+    let mut out = ContactElbowParts::default();
+    let add_patch = |out: &mut ContactElbowParts,
+                     name: &str,
+                     patch: articular::Patch,
+                     body: usize,
+                     moves: bool| {
+        let base = first_node + out.nodes.len();
+        for x in &patch.points {
+            let x = if moves { place(x) } else { *x };
+            out.nodes.push(Node::at(x.x, x.y, x.z));
+            out.slaved.push((body, first_node + out.nodes.len() - 1));
+        }
+        out.surfaces.push(Surface {
+            name: name.into(),
+            facets: patch
+                .facets
+                .iter()
+                .map(|f| f.iter().map(|&k| base + k).collect())
+                .collect(),
+            ..Surface::default()
+        });
+    };
+    let [ta, tc] = p.trochlea_facets;
+    add_patch(
+        &mut out,
+        TROCHLEA,
+        articular::trochlea(frame, &spool, ta, tc),
+        bodies.humerus,
+        false,
+    );
+    let [na, nc] = p.notch_facets;
+    add_patch(
+        &mut out,
+        NOTCH,
+        articular::notch(
+            frame,
+            &spool,
+            h,
+            p.notch_centre_deg.to_radians(),
+            p.notch_arc_deg.to_radians(),
+            na,
+            nc,
+        ),
+        bodies.ulna,
+        true,
+    );
+    // The capitulum, level with the radial head, over the angles the head's dish
+    // can reach: its direction at θ0 turned through full extension (−θ0) to 160°,
+    // widened by the dish's half-angle.
+    let (lateral, _) = frame.across(radial_head);
+    let to_head = radial_head - (frame.origin + frame.axis * lateral);
+    let psi_head = to_head
+        .dot(&frame.anterior)
+        .atan2(to_head.dot(&frame.forearm));
+    let half = p.dish_half_angle_deg.to_radians();
+    let psi = [
+        psi_head - 95f64.to_radians() - half,
+        psi_head + 75f64.to_radians() + half,
+    ];
+    add_patch(
+        &mut out,
+        CAPITULUM,
+        articular::capitulum(frame, lateral, p.capitulum_radius, psi, half + 0.2, 36, 8),
+        bodies.humerus,
+        false,
+    );
+    add_patch(
+        &mut out,
+        DISH,
+        articular::dish(frame, lateral, p.capitulum_radius + h, to_head, half, 6),
+        bodies.radial_head,
+        true,
+    );
+    let contact = |name: &str, nodes_of: &str, surface: &str| Contact {
+        name: name.into(),
+        surface: surface.into(),
+        nodes: None,
+        nodes_of: Some(nodes_of.into()),
+        two_way: false,
+        penalty: Penalty::Layer {
+            young: p.cartilage_young,
+            thickness: h,
+        },
+        thickness: h,
+        max_penetration: None,
+        friction: 0.0,
+        friction_velocity: None,
+        damping_ratio: p.cartilage_damping_ratio,
+    };
+    out.contacts.push(contact(ULNOHUMERAL, NOTCH, TROCHLEA));
+    out.contacts.push(contact(RADIOCAPITELLAR, DISH, CAPITULUM));
+    // Ligaments: one node per fibre end on its bone, a tension-only spring between.
+    for b in ligaments::default_bundles() {
+        let mut fibres = Vec::new();
+        let k = p.ligament_stiffness_scale * b.stiffness / b.origins.len() as f64;
+        for (o, i) in b.origins.iter().zip(&b.insertions) {
+            let mut end = |site: &[f64; 3], bone: Bone| {
+                let x0 = frame.point(site[0], site[1], site[2]);
+                let (x, body) = match bone {
+                    Bone::Humerus => (x0, bodies.humerus),
+                    Bone::Ulna => (place(&x0), bodies.ulna),
+                };
+                out.nodes.push(Node::at(x.x, x.y, x.z));
+                let n = first_node + out.nodes.len() - 1;
+                out.slaved.push((body, n));
+                (n, x)
+            };
+            let (a, xa) = end(o, b.origin_bone);
+            let (c, xc) = end(i, b.insertion_bone);
+            let length = (xc - xa).norm();
+            if length.is_nan() || length <= 1e-4 {
+                return Err(invalid(
+                    "ligaments",
+                    format!("a fibre of {} has zero length ({length} m)", b.name),
+                ));
+            }
+            fibres.push(out.elements.len());
+            out.elements.push(Element::Spring {
+                nodes: [a, c],
+                stiffness: ForceLaw::Curve(ligaments::fibre_law(k, b.toe_strain * length)),
+                damping: None,
+                rest_length: Some(length),
+                tension_only: true,
+                part: Some(LIGAMENT_PART.into()),
+            });
+        }
+        out.bundles
+            .push((b.name.to_string(), fibres, b.failure_load));
+    }
+    Ok(out)
+}
