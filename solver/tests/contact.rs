@@ -372,3 +372,38 @@ fn contact_forces_and_energy_are_columns_of_the_history() {
         last("energy.contact")
     );
 }
+
+#[test]
+fn a_contact_deck_in_json_reads_as_documented_and_round_trips() {
+    // docs/fe-engine.md §2's contact fields, written by hand: a 1 kg point on a
+    // fixed square, 2 mm above it, falling under gravity onto a 1e4 N/m penalty.
+    // It lands at t = √(2 · 0.002/9.81) = 20.2 ms and then carries its weight:
+    // after settling (ζ = 1) the penetration is m g/k = 0.981 mm.
+    let text = r#"{
+      "nodes": [
+        {"position": [-1, -1, 0]}, {"position": [1, -1, 0]}, {"position": [1, 1, 0]},
+        {"position": [-1, 1, 0]}, {"position": [0, 0, 0.002], "mass": 1.0}
+      ],
+      "rigid_bodies": [{"name": "floor", "nodes": [0, 1, 2, 3], "motion": {"type": "fixed"}}],
+      "surfaces": [{"name": "floor", "facets": [[0, 1, 2, 3]]}],
+      "contacts": [{"name": "point on floor", "surface": "floor", "nodes": [4],
+                    "penalty": {"stiffness": 1e4}, "damping_ratio": 1.0,
+                    "max_penetration": 0.005}],
+      "loads": [{"type": "gravity", "acceleration": [0, 0, -9.81]}],
+      "outputs": {"interval": 0.01, "contacts": [0]},
+      "control": {"end_time": 0.3, "dt_max": 1e-4}
+    }"#;
+    let model = solver::fe::deck::from_str("point.json", text).unwrap();
+    let again = solver::fe::deck::from_str("again.json", &solver::fe::deck::to_string(&model));
+    assert_eq!(again.unwrap(), model);
+    let mut sim = Simulation::new(&model).unwrap();
+    sim.run().unwrap();
+    let p = 9.81 / 1e4;
+    let r = sim.contact_report(0).unwrap();
+    assert!((r.max_penetration - p).abs() < 1e-6 * p, "{r:?}");
+    assert!((r.normal_force - 9.81).abs() < 1e-5);
+    // The contact column reads zero before the landing and the weight after.
+    let f = sim.history().series("contact0.normal_force").unwrap();
+    assert_eq!(f[1], 0.0);
+    assert!((f.last().unwrap() - 9.81).abs() < 1e-5);
+}

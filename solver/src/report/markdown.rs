@@ -485,63 +485,97 @@ fn closed_loop_section(
     Ok(())
 }
 
-/// Simulation 33 (the deformable lower arm) against 32 (the rigid one, the same rig
-/// and gains), when the matrix ran both: `compare`'s figures, the FE time of each
-/// and their ratio, and the overlay.
+/// The pulse test's pairs that differ in one part of the arm, when the matrix ran
+/// both: 33 (the deformable lower arm) against 32 (the rigid one), 34 (the contact
+/// elbow) against 33 (the hinge), the same rig and gains.
 fn deformable_against_rigid_section(
     md: &mut String,
     out: &Path,
     results: &[RunResult],
+) -> Result<(), ReportError> {
+    pair_section(
+        md,
+        out,
+        results,
+        (32, 33),
+        "the deformable lower arm in the pulse test",
+        "33's lower arm is the FE forearm (docs/deformable-arm.md)",
+    )?;
+    pair_section(
+        md,
+        out,
+        results,
+        (33, 34),
+        "the contact elbow in the pulse test",
+        "34's elbow is bones in contact held by ligaments (docs/contact-elbow.md)",
+    )
+}
+
+/// Simulation `b` against `a` (ids): `compare`'s figures, the FE time of each and
+/// their ratio, and the overlay `sim<b>_vs_sim<a>.png`.
+fn pair_section(
+    md: &mut String,
+    out: &Path,
+    results: &[RunResult],
+    (a_id, b_id): (u32, u32),
+    topic: &str,
+    what: &str,
 ) -> Result<(), ReportError> {
     let find = |id: u32| {
         results
             .iter()
             .find(|r| r.id == id && r.trace.time.len() > 1)
     };
-    let (Some(r32), Some(r33)) = (find(32), find(33)) else {
+    let (Some(ra), Some(rb)) = (find(a_id), find(b_id)) else {
         return Ok(());
     };
+    let text = |r: &RunResult, key: &str| {
+        r.summary
+            .get(key)
+            .and_then(Value::as_str)
+            .unwrap_or("?")
+            .to_string()
+    };
     let trace = |r: &RunResult| compare::AngleTrace {
-        label: format!(
-            "{} ({})",
-            r.id,
-            r.summary
-                .get("lower_arm")
-                .and_then(Value::as_str)
-                .unwrap_or("?")
-        ),
+        label: match r.summary.get("elbow_joint").and_then(Value::as_str) {
+            Some(elbow) if elbow != "revolute" => {
+                format!("{} ({}, {elbow})", r.id, text(r, "lower_arm"))
+            }
+            _ => format!("{} ({})", r.id, text(r, "lower_arm")),
+        },
         time: r.trace.time.clone(),
         angle_deg: r.trace.angle.iter().map(|a| a.to_degrees()).collect(),
         stopped_by: r.stopped.clone(),
     };
-    let (a, b) = (trace(r32), trace(r33));
+    let (a, b) = (trace(ra), trace(rb));
     let c = compare::compare(&a, &b).map_err(|message| ReportError::Data {
         path: out.join("report.md").display().to_string(),
         message,
     })?;
+    let image = format!("sim{b_id}_vs_sim{a_id}.png");
     compare::write_overlay(
-        &out.join("sim33_vs_sim32.png"),
-        "simulation 33 against 32",
+        &out.join(&image),
+        &format!("simulation {b_id} against {a_id}"),
         &a,
         &b,
     )?;
     let fe = |r: &RunResult| num(r, "fe_time_s");
-    let ratio = match (fe(r33), fe(r32)) {
-        (Some(x), Some(y)) if y > 0.0 => format!("{:.0}", x / y),
+    let ratio = match (fe(rb), fe(ra)) {
+        (Some(x), Some(y)) if y > 0.0 => format!("{:.1}", x / y),
         _ => "—".into(),
     };
     let _ = writeln!(
         md,
-        "### 33 against 32: the deformable lower arm in the pulse test\n\n\
-         Same rig, gains and damper; 33's lower arm is the FE forearm (docs/deformable-arm.md). \
-         Lag: the shift of 33 against 32 that best correlates the two angle traces from 32's peak on \
+        "### {b_id} against {a_id}: {topic}\n\n\
+         Same rig, gains and damper; {what}. \
+         Lag: the shift of {b_id} against {a_id} that best correlates the two angle traces from {a_id}'s peak on \
          (docs/armsim.md, `armsim compare`). FE times are of this matrix's runs, which shared the cores.\n\n\
-         ![33 against 32](sim33_vs_sim32.png)\n\n\
+         ![{b_id} against {a_id}]({image})\n\n\
          | | {} | {} |\n|---|---|---|\n\
          | peak (°) at (s) | {:.3} at {:.3} | {:.3} at {:.3} |\n\
          | final (°) | {:.3} | {:.3} |\n\
          | FE time (s) | {} | {} |\n\n\
-         Lag of 33 behind 32: **{:+.0} ms**; RMS difference {:.3}°; FE time ratio 33 / 32: {ratio}.\n",
+         Lag of {b_id} behind {a_id}: **{:+.0} ms**; RMS difference {:.3}°; FE time ratio {b_id} / {a_id}: {ratio}.\n",
         a.label,
         b.label,
         c.a.peak_deg,
@@ -550,8 +584,8 @@ fn deformable_against_rigid_section(
         c.b.time_of_peak_s,
         c.a.final_deg,
         c.b.final_deg,
-        fmt(fe(r32), 3),
-        fmt(fe(r33), 1),
+        fmt(fe(ra), 2),
+        fmt(fe(rb), 2),
         1e3 * c.lag_s,
         c.rms_deg,
     );
@@ -614,8 +648,22 @@ mod tests {
             "{section}"
         );
         assert!(section.contains("**+25 ms**"), "{section}");
-        assert!(section.contains("FE time ratio 33 / 32: 25"), "{section}");
+        assert!(section.contains("FE time ratio 33 / 32: 25.0"), "{section}");
         assert!(dir.path().join("sim33_vs_sim32.png").is_file());
+        // 34 (the contact elbow) 10 ms behind 33: its own section, its elbow named.
+        let mut r34 = result(34, "deformable", 60.0, |t| swing(t - 0.035));
+        r34.summary.insert("elbow_joint".into(), json!("contact"));
+        let with_34 = [results[0].clone(), results[1].clone(), r34];
+        let dir = tempfile::tempdir().unwrap();
+        write_report(dir.path(), &with_34, &[], 1.0, 1).unwrap();
+        let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+        let section = &md[md.find("### 34 against 33").expect("no 34 against 33 section")..];
+        assert!(
+            section.contains("| | 33 (deformable) | 34 (deformable, contact) |"),
+            "{section}"
+        );
+        assert!(section.contains("**+10 ms**"), "{section}");
+        assert!(dir.path().join("sim34_vs_sim33.png").is_file());
         // Without 33 there is no such section.
         let dir = tempfile::tempdir().unwrap();
         write_report(dir.path(), &results[..1], &[], 1.0, 1).unwrap();

@@ -9,7 +9,9 @@ use super::analysis::{
     rate_dependent_moment, value_at_crossing,
 };
 use super::prescribed::run_prescribed;
-use super::{round, OpenLoopRun, Profile, ScenarioError, Schedule, Trace, NO_ACTIVATION};
+use super::{
+    round, ElbowJoint, OpenLoopRun, Profile, ScenarioError, Schedule, Trace, NO_ACTIVATION,
+};
 use crate::arm::fe_model::{self, joint_spring_stiffness};
 
 /// Runs passive simulation `id` (to `turn_deg` and back in `duration`, with or
@@ -83,10 +85,15 @@ pub(super) fn run(
         );
         summary.insert("neutral_angle_in_range".into(), json!(neutral.is_some()));
         summary.insert("passive_stiffness_nm_per_rad".into(), round(k, 4));
-        summary.insert(
-            "passive_stiffness_muscles_nm_per_rad".into(),
-            round(k - joint_spring_stiffness(at), 4),
-        );
+        // The hinge's spring is part of the total; the contact elbow has none (its
+        // bones, cartilage and ligaments resist instead, and are not muscles).
+        let hinge = opts.elbow.unwrap_or(ElbowJoint::Revolute) == ElbowJoint::Revolute;
+        if hinge {
+            summary.insert(
+                "passive_stiffness_muscles_nm_per_rad".into(),
+                round(k - joint_spring_stiffness(at), 4),
+            );
+        }
         summary.insert("stiffness_angle_deg".into(), round(at, 3));
         // Independent estimate from the arm's static law (no FE): the static
         // parallel-elastic moment (ArmModel::small_signal at activation 0)
@@ -100,9 +107,11 @@ pub(super) fn run(
             })
             .collect();
         if let Some((slope_per_deg, _)) = fit_line(&static_curve) {
+            // The arm model's muscles, plus the hinge's spring where there is one.
+            let spring = if hinge { fe_model::JOINT_STIFFNESS } else { 0.0 };
             summary.insert(
                 "passive_stiffness_arm_model_nm_per_rad".into(),
-                round(-slope_per_deg.to_degrees() + fe_model::JOINT_STIFFNESS, 4),
+                round(-slope_per_deg.to_degrees() + spring, 4),
             );
         }
     }

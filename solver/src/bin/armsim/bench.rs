@@ -4,11 +4,11 @@
 use solver::arm::ArmModel;
 use solver::scenario::{self, ClosedLoopOptions, ClosedLoopScenario, ControllerChoice};
 
-use crate::args::{CouplingArgs, LowerArmArg};
+use crate::args::{CouplingArgs, ElbowArg, LowerArmArg};
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct BenchArgs {
-    /// The closed-loop simulation to time (26, 27, 29–33; default 32).
+    /// The closed-loop simulation to time (26–34; default 32).
     #[arg(value_name = "ID", conflicts_with = "sim")]
     id: Option<u32>,
     /// The same as ID.
@@ -24,6 +24,9 @@ pub(crate) struct BenchArgs {
     /// The lower arm instead of Table 3's.
     #[arg(long, value_enum)]
     lower_arm: Option<LowerArmArg>,
+    /// The elbow instead of Table 3's.
+    #[arg(long, value_enum)]
+    elbow: Option<ElbowArg>,
     /// Time the in-process controller only (not the FMU).
     #[arg(long)]
     in_process: bool,
@@ -45,11 +48,13 @@ pub(crate) fn cmd_bench(arm: &ArmModel, args: &BenchArgs) -> Result<(), String> 
     let id = args.id.or(args.sim).unwrap_or(32);
     let scenario = ClosedLoopScenario::table3(id).map_err(|e| e.to_string())?;
     let lower_arm = args.lower_arm.map(LowerArmArg::table3);
+    let elbow = args.elbow.map(ElbowArg::table3);
     let duration = args.stop.unwrap_or(scenario.duration_s);
     println!(
-        "simulation {id} ({}, {} lower arm), {duration} s simulated, H = {} ms, median of {} runs\n",
+        "simulation {id} ({}, {} lower arm, {} elbow), {duration} s simulated, H = {} ms, median of {} runs\n",
         scenario.load_case,
         lower_arm.unwrap_or(scenario.lower_arm).name(),
+        elbow.unwrap_or(scenario.elbow_joint).name(),
         macro_step * 1e3,
         args.repeat
     );
@@ -60,6 +65,7 @@ pub(crate) fn cmd_bench(arm: &ArmModel, args: &BenchArgs) -> Result<(), String> 
         macro_step,
         stop: args.stop,
         lower_arm,
+        elbow,
         profile,
         ..ClosedLoopOptions::default()
     };
@@ -141,6 +147,10 @@ fn print_step_split(p: &solver::fe::StepProfile, threads: usize) {
         ("springs and dampers", &p.discretes),
         ("beams", &p.beams),
         ("joints", &p.joints),
+        (
+            "contacts: search and forces (per contact node)",
+            &p.contacts,
+        ),
         ("loads", &p.loads),
         ("update: nodes, rigid bodies, checks (per step)", &p.update),
         ("engine output history (per row)", &p.output),
@@ -163,4 +173,11 @@ fn print_step_split(p: &solver::fe::StepProfile, threads: usize) {
         element_cycles as f64 / total.max(1e-300) / 1e6,
         p.solids.cycles as f64 / total.max(1e-300) / 1e6
     );
+    if p.contacts.cycles > 0 {
+        println!(
+            "contacts: {:.1} % of the FE step, {:.0} ns per contact node",
+            100.0 * p.contacts.seconds / total.max(1e-300),
+            p.contacts.ns_per_cycle()
+        );
+    }
 }

@@ -7,7 +7,9 @@
 //! corners by the closest point's weights. Every pair within the search reach
 //! bounds the stable step: Δt = 2/ω (√(1 + ζ²) − ζ), ω² = k gᵀM⁻¹g, and friction
 //! (a damper of μ k p / v_ε below the regularisation speed v_ε) by 2/(c gᵀM⁻¹g);
-//! the pairs on one rigid body together by ω² = Σ k_i w_i (its parallel springs).
+//! a pair on a free node adds the elements' ω_e² = (2/Δt_e)² (the node vibrates on
+//! both); the pairs on one rigid body together by ω² = Σ k_i w_i (its parallel
+//! springs).
 //!
 //! Nodes are evaluated in parallel when there are many, then applied in node
 //! order: the same bits on any number of threads.
@@ -51,9 +53,17 @@ pub(crate) fn add_contact_forces(
     // pairs' steps do not see.
     body_modes.clear();
     body_modes.resize(at.bodies.len(), (0.0, 0.0));
+    // The elements' fastest mode so far (the force terms before contact have
+    // reported theirs): a free node in contact vibrates on its elements and its
+    // penalty at once, ω² ≤ ω_e² + k gᵀM⁻¹g, which the pair's step must take in.
+    let element_omega2 = if stable.dt.is_finite() && stable.dt > 0.0 {
+        (2.0 / stable.dt).powi(2)
+    } else {
+        0.0
+    };
     for contact in contacts.iter_mut() {
         let mut report = ContactReport::default();
-        let rules = Rules::of(contact);
+        let rules = Rules::of(contact, element_omega2);
         for (p, pass) in contact.passes.iter_mut().enumerate() {
             let main = &surfaces[pass.main];
             evaluate_pass(pass, main, &rules, at);
@@ -114,18 +124,21 @@ struct Rules {
     reach: f64,
     /// How far the main facets may move before the buckets are rebuilt.
     skin: f64,
+    /// (2/Δt)² of the elements' stable step, for pairs on free nodes.
+    element_omega2: f64,
     friction: f64,
     friction_velocity: f64,
     damping_ratio: f64,
 }
 
 impl Rules {
-    fn of(c: &ContactState) -> Rules {
+    fn of(c: &ContactState, element_omega2: f64) -> Rules {
         Rules {
             segment_scale: c.segment_scale,
             thickness: c.thickness,
             reach: c.reach(),
             skin: 0.25 * c.bound,
+            element_omega2,
             friction: c.friction,
             friction_velocity: c.friction_velocity,
             damping_ratio: c.damping_ratio,
@@ -348,8 +361,14 @@ fn node_hit(
         );
     }
     let zeta = rules.damping_ratio;
+    // A free node of the pair also carries its elements' stiffness (nodes slaved
+    // to bodies move with the body, bounded by `body_modes`).
+    let free = points[..count]
+        .iter()
+        .any(|p| matches!(*p, PointRef::Node(k) if nodes.owner[k].is_none()));
+    let omega2 = stiffness * w + if free { rules.element_omega2 } else { 0.0 };
     let mut dt = if w > 0.0 {
-        2.0 / (stiffness * w).sqrt() * ((1.0 + zeta * zeta).sqrt() - zeta)
+        2.0 / omega2.sqrt() * ((1.0 + zeta * zeta).sqrt() - zeta)
     } else {
         f64::INFINITY
     };
