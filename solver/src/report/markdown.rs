@@ -657,7 +657,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         write_report(dir.path(), &with_34, &[], 1.0, 1).unwrap();
         let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
-        let section = &md[md.find("### 34 against 33").expect("no 34 against 33 section")..];
+        let section = &md[md
+            .find("### 34 against 33")
+            .expect("no 34 against 33 section")..];
         assert!(
             section.contains("| | 33 (deformable) | 34 (deformable, contact) |"),
             "{section}"

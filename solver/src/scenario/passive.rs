@@ -108,7 +108,11 @@ pub(super) fn run(
             .collect();
         if let Some((slope_per_deg, _)) = fit_line(&static_curve) {
             // The arm model's muscles, plus the hinge's spring where there is one.
-            let spring = if hinge { fe_model::JOINT_STIFFNESS } else { 0.0 };
+            let spring = if hinge {
+                fe_model::JOINT_STIFFNESS
+            } else {
+                0.0
+            };
             summary.insert(
                 "passive_stiffness_arm_model_nm_per_rad".into(),
                 round(-slope_per_deg.to_degrees() + spring, 4),
