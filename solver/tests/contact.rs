@@ -407,3 +407,111 @@ fn a_contact_deck_in_json_reads_as_documented_and_round_trips() {
     assert_eq!(f[1], 0.0);
     assert!((f.last().unwrap() - 9.81).abs() < 1e-5);
 }
+
+#[test]
+fn contact_forces_are_the_same_bits_on_one_thread_and_on_two() {
+    // A block of 16 × 16 × 2 hexahedra (642 surface nodes: its contact pass runs
+    // in parallel) settling on the floor with damping and friction: the run on one
+    // thread and on two give
+    // the same positions to the last bit (each node's pair is found on its own and
+    // the forces are added in node order).
+    let build = || {
+        let mut model = Model::default();
+        add_plane(&mut model, "floor", V3::zeros(), V3::z(), 0.1);
+        add_block(
+            &mut model,
+            "block",
+            V3::new(-0.04, -0.04, 0.0),
+            V3::new(0.08, 0.08, 0.01),
+            [16, 16, 2],
+            rubber(1e5),
+        );
+        let mut c = contact("floor", "block");
+        c.damping_ratio = 1.0;
+        c.friction = 0.3;
+        model.contacts.push(c);
+        model.loads.push(Load::Gravity {
+            acceleration: V3::new(0.0, 0.0, -G),
+            start: 0.0,
+        });
+        model
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let model = build();
+            let mut sim = Simulation::new(&model).unwrap();
+            sim.advance(0.03).unwrap();
+            let r = sim.contact_report(0).unwrap();
+            assert!(r.active > 100, "{r:?}");
+            (0..model.nodes.len())
+                .map(|n| sim.node_position(n).unwrap())
+                .collect::<Vec<_>>()
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.iter().zip(&two).all(|(a, b)| a == b));
+}
+
+#[test]
+fn a_block_on_a_block_carries_its_weight_through_a_two_way_contact() {
+    // Two 20 × 20 × 10 mm blocks (4 g each) stacked on the floor; between them a
+    // surface-to-surface contact both ways (each block's nodes against the other's
+    // faces). At rest the interface carries the top block's weight, 4e-3 · 9.81 N,
+    // shared by the two passes, and the floor both blocks' (the same 0.5 % of
+    // settling as the single block). Both passes take part: each side's nodes push
+    // on the other's faces.
+    let mut model = Model::default();
+    add_plane(&mut model, "floor", V3::zeros(), V3::z(), 0.05);
+    add_block(
+        &mut model,
+        "lower",
+        V3::new(-0.01, -0.01, 0.0),
+        V3::new(0.02, 0.02, 0.01),
+        [4, 4, 2],
+        rubber(1e5),
+    );
+    // Offset by half an element so that the nodes of one face fall inside the
+    // other's facets, not onto its nodes.
+    add_block(
+        &mut model,
+        "upper",
+        V3::new(-0.0075, -0.0075, 0.01),
+        V3::new(0.015, 0.015, 0.01),
+        [3, 3, 2],
+        rubber(1e5),
+    );
+    let mut floor = contact("floor", "lower");
+    floor.damping_ratio = 1.0;
+    let mut between = contact("lower", "upper");
+    between.two_way = true;
+    between.damping_ratio = 1.0;
+    model.contacts = vec![floor, between];
+    model.loads.push(Load::Gravity {
+        acceleration: V3::new(0.0, 0.0, -G),
+        start: 0.0,
+    });
+    model.control.energy_error_threshold = None;
+    let mut sim = Simulation::new(&model).unwrap();
+    sim.advance(0.3).unwrap();
+    // The upper block: 15 × 15 × 10 mm of 1000 kg/m³ = 2.25 g.
+    let (upper, lower) = (2.25e-3 * G, 4e-3 * G);
+    let r = sim.contact_report(1).unwrap();
+    assert!(
+        (r.normal_force - upper).abs() < 5e-3 * upper,
+        "{r:?} vs {upper}"
+    );
+    // The resultant on the first side (`nodes_of`, the upper block) holds it up.
+    assert!((r.force.z - upper).abs() < 5e-3 * upper, "{r:?}");
+    let f = sim.contact_report(0).unwrap();
+    assert!(
+        (f.normal_force - upper - lower).abs() < 5e-3 * (upper + lower),
+        "{f:?}"
+    );
+    // Both passes: the upper block's 16 bottom nodes and the 9 top nodes of the
+    // lower block under it.
+    assert_eq!(r.active, 25, "{r:?}");
+}

@@ -9,45 +9,17 @@ mod contact_models;
 
 use std::f64::consts::PI;
 
-use contact_models::{add_plane, contact, rubber, G};
+use contact_models::{add_mesh, add_plane, contact, rubber, G};
 use nalgebra::Vector3;
 use solver::fe::curve::Curve;
 use solver::fe::elements::hex8::{Hex8, FACES};
 use solver::fe::mesh::{ball, element_nodes, node_index};
 use solver::fe::model::{
-    Control, Element, ForceLaw, Load, MassLump, Material, Model, Motion, Node, Penalty, Surface,
+    Control, Element, ForceLaw, Load, MassLump, Material, Model, Motion, Node, Penalty,
 };
 use solver::fe::Simulation;
 
 type V3 = Vector3<f64>;
-
-/// Adds a neo-Hookean mesh (part `part`, its exterior faces as the surface named
-/// after the part); returns the model indices of its nodes.
-fn add_mesh(
-    model: &mut Model,
-    part: &str,
-    nodes: &[V3],
-    hexes: &[[usize; 8]],
-    material: Material,
-) -> Vec<usize> {
-    let first = model.nodes.len();
-    model
-        .nodes
-        .extend(nodes.iter().map(|p| Node::at(p.x, p.y, p.z)));
-    model.parts.push(part.into());
-    model.materials.insert(part.into(), material);
-    model.elements.extend(hexes.iter().map(|h| Element::Hex8 {
-        nodes: h.map(|n| n + first),
-        material: part.into(),
-        part: Some(part.into()),
-    }));
-    model.surfaces.push(Surface {
-        name: part.into(),
-        parts: vec![part.into()],
-        ..Surface::default()
-    });
-    (first..model.nodes.len()).collect()
-}
 
 /// The bulk modulus K = E/(3(1 − 2ν)) [Pa].
 fn bulk_modulus(young: f64, poisson: f64) -> f64 {

@@ -224,3 +224,42 @@ fn simulation_28_holds_the_posture_with_its_energy_balanced_and_reports_the_elbo
     let last = r.trace.angle.last().unwrap().to_degrees();
     assert!((last - 88.0).abs() < 5.0, "{last}");
 }
+
+#[test]
+fn a_contact_that_gives_way_stops_the_run_naming_the_pair_and_keeps_the_history() {
+    // Cartilage a five-hundredth as stiff as the default (2e4 Pa: 0.04 N/m per
+    // notch node) cannot hold the joint's compression: the notch goes through the
+    // 2 mm layer within milliseconds. The run stops with one line naming the
+    // contact, the node and the time, exit code 1, and the history up to there
+    // with "complete": false.
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("soft.json");
+    std::fs::write(
+        &scenario,
+        r#"{"load_case": "soft cartilage", "duration_s": 0.3, "load": "gravity",
+            "gains": {"kp": 20, "ki": 10, "kd": 1}, "lower_arm": "rigid",
+            "elbow_joint": "contact", "contact_elbow": {"cartilage_young": 2e4}}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_armsim"))
+        .args(["run", scenario.to_str().unwrap(), "--in-process", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("contact ulnohumeral") && err.contains("past the contact's bound"),
+        "{err}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("soft/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["complete"], false);
+    let t = summary["stopped_at_s"].as_f64().unwrap();
+    assert!(t > 0.0 && t < 0.1, "{t}");
+    let csv = std::fs::read_to_string(out.join("soft/timeseries.csv")).unwrap();
+    assert!(csv.lines().count() > 2);
+}

@@ -41,6 +41,34 @@ pub fn add_plane(model: &mut Model, name: &str, center: V3, normal: V3, half: f6
     name.into()
 }
 
+/// Adds a neo-Hookean mesh (part `part`, its exterior faces as the surface named
+/// after the part); returns the model indices of its nodes.
+pub fn add_mesh(
+    model: &mut Model,
+    part: &str,
+    nodes: &[V3],
+    hexes: &[[usize; 8]],
+    material: Material,
+) -> Vec<usize> {
+    let first = model.nodes.len();
+    model
+        .nodes
+        .extend(nodes.iter().map(|p| Node::at(p.x, p.y, p.z)));
+    model.parts.push(part.into());
+    model.materials.insert(part.into(), material);
+    model.elements.extend(hexes.iter().map(|h| Element::Hex8 {
+        nodes: h.map(|n| n + first),
+        material: part.into(),
+        part: Some(part.into()),
+    }));
+    model.surfaces.push(Surface {
+        name: part.into(),
+        parts: vec![part.into()],
+        ..Surface::default()
+    });
+    (first..model.nodes.len()).collect()
+}
+
 /// Adds a neo-Hookean block of hexahedra (part `part`) and a surface of its
 /// exterior named after the part; returns the first node index.
 pub fn add_block(
@@ -52,25 +80,7 @@ pub fn add_block(
     material: Material,
 ) -> usize {
     let (x, hexes) = block(origin, size, divisions);
-    let first = model.nodes.len();
-    model
-        .nodes
-        .extend(x.iter().map(|p| Node::at(p.x, p.y, p.z)));
-    model.parts.push(part.into());
-    model.materials.insert(part.into(), material);
-    model
-        .elements
-        .extend(hexes.into_iter().map(|h| Element::Hex8 {
-            nodes: h.map(|n| n + first),
-            material: part.into(),
-            part: Some(part.into()),
-        }));
-    model.surfaces.push(Surface {
-        name: part.into(),
-        parts: vec![part.into()],
-        ..Surface::default()
-    });
-    first
+    add_mesh(model, part, &x, &hexes, material)[0]
 }
 
 pub fn rubber(young: f64) -> Material {

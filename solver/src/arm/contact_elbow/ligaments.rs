@@ -5,21 +5,25 @@
 //! e.g. Blankevoort & Huiskes 1991 for the knee), slack at the reference posture.
 //! Attachment sites are in the forearm frame at θ0 (docs/contact-elbow.md §3).
 
+use serde::{Deserialize, Serialize};
+
 use crate::fe::curve::{Curve, Extrapolation};
 
 /// Which bone a ligament end is fixed to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Bone {
     Humerus,
     /// The proximal ulna patch (also what the annular ligament ring stands for).
     Ulna,
 }
 
-/// One bundle: its fibres run from `origin[i]` to `insertion[i]` (x along f,
+/// One bundle: its fibres run from `origins[i]` to `insertions[i]` (x along f,
 /// lateral along n, anterior along a, from the elbow axis point, at θ0) [m].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Bundle {
-    pub name: &'static str,
+    pub name: String,
     pub origin_bone: Bone,
     pub insertion_bone: Bone,
     pub origins: Vec<[f64; 3]>,
@@ -29,7 +33,41 @@ pub struct Bundle {
     /// Strain at the end of the toe region.
     pub toe_strain: f64,
     /// The load at which the bundle fails [N], where a source gives it.
+    #[serde(default)]
     pub failure_load: Option<f64>,
+}
+
+impl Bundle {
+    /// Checks the values; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.origins.is_empty() || self.origins.len() != self.insertions.len() {
+            return Err(format!(
+                "{} origins and {} insertions: one of each per fibre, at least one",
+                self.origins.len(),
+                self.insertions.len()
+            ));
+        }
+        for site in self.origins.iter().chain(&self.insertions) {
+            if !site.iter().all(|v| v.is_finite()) {
+                return Err(format!("a site {site:?} is not finite"));
+            }
+        }
+        if !(self.stiffness.is_finite() && self.stiffness > 0.0) {
+            return Err(format!("stiffness: {} must be positive", self.stiffness));
+        }
+        if !(self.toe_strain.is_finite() && self.toe_strain > 0.0 && self.toe_strain < 0.5) {
+            return Err(format!(
+                "toe_strain: {} must be in (0, 0.5)",
+                self.toe_strain
+            ));
+        }
+        if let Some(f) = self.failure_load {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(format!("failure_load: {f} must be positive"));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The bundles: the medial (ulnar) collateral ligament's anterior and posterior
@@ -43,7 +81,7 @@ pub struct Bundle {
 pub fn default_bundles() -> Vec<Bundle> {
     vec![
         Bundle {
-            name: "ucl_anterior",
+            name: "ucl_anterior".into(),
             origin_bone: Bone::Humerus,
             insertion_bone: Bone::Ulna,
             origins: vec![
@@ -61,7 +99,7 @@ pub fn default_bundles() -> Vec<Bundle> {
             failure_load: Some(260.0),
         },
         Bundle {
-            name: "ucl_posterior",
+            name: "ucl_posterior".into(),
             origin_bone: Bone::Humerus,
             insertion_bone: Bone::Ulna,
             origins: vec![[-0.002, -0.021, -0.004], [-0.004, -0.020, -0.005]],
@@ -71,7 +109,7 @@ pub fn default_bundles() -> Vec<Bundle> {
             failure_load: None,
         },
         Bundle {
-            name: "radial_collateral",
+            name: "radial_collateral".into(),
             origin_bone: Bone::Humerus,
             insertion_bone: Bone::Ulna,
             origins: vec![[0.001, 0.030, 0.002], [-0.001, 0.030, -0.002]],
@@ -81,7 +119,7 @@ pub fn default_bundles() -> Vec<Bundle> {
             failure_load: None,
         },
         Bundle {
-            name: "lateral_ulnar_collateral",
+            name: "lateral_ulnar_collateral".into(),
             origin_bone: Bone::Humerus,
             insertion_bone: Bone::Ulna,
             origins: vec![[-0.001, 0.028, -0.003], [-0.003, 0.027, -0.004]],

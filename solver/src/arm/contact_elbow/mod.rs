@@ -59,6 +59,9 @@ pub struct ContactElbowParams {
     pub notch_facets: [usize; 2],
     /// Multiplies every ligament's stiffness (1 = the bundles' values).
     pub ligament_stiffness_scale: f64,
+    /// The ligament bundles: sites, stiffness, toe strain, failure load
+    /// (`ligaments.rs`; default `default_bundles()`).
+    pub ligaments: Vec<ligaments::Bundle>,
 }
 
 impl Default for ContactElbowParams {
@@ -78,6 +81,7 @@ impl Default for ContactElbowParams {
             trochlea_facets: [48, 8],
             notch_facets: [24, 8],
             ligament_stiffness_scale: 1.0,
+            ligaments: ligaments::default_bundles(),
         }
     }
 }
@@ -160,6 +164,13 @@ impl ContactElbowParams {
                     name,
                     format!("{f:?} must be at least {min:?} and at most 100 000 facets"),
                 ));
+            }
+        }
+        for (i, b) in self.ligaments.iter().enumerate() {
+            let name = format!("ligaments[{i}] ({})", b.name);
+            b.validate().map_err(|m| invalid(&name, m))?;
+            if self.ligaments[..i].iter().any(|o| o.name == b.name) {
+                return Err(invalid(&name, "the name of an earlier bundle too".into()));
             }
         }
         Ok(())
@@ -312,10 +323,10 @@ pub fn contact_elbow_parts(
     out.contacts.push(contact(ULNOHUMERAL, NOTCH, TROCHLEA));
     out.contacts.push(contact(RADIOCAPITELLAR, DISH, CAPITULUM));
     // Ligaments: one node per fibre end on its bone, a tension-only spring between.
-    for b in ligaments::default_bundles() {
+    for (bi, b) in p.ligaments.iter().enumerate() {
         let mut fibres = Vec::new();
         let k = p.ligament_stiffness_scale * b.stiffness / b.origins.len() as f64;
-        for (o, i) in b.origins.iter().zip(&b.insertions) {
+        for (fi, (o, i)) in b.origins.iter().zip(&b.insertions).enumerate() {
             let mut end = |site: &[f64; 3], bone: Bone| {
                 let x0 = frame.point(site[0], site[1], site[2]);
                 let (x, body) = match bone {
@@ -332,8 +343,10 @@ pub fn contact_elbow_parts(
             let length = (xc - xa).norm();
             if length.is_nan() || length <= 1e-4 {
                 return Err(invalid(
-                    "ligaments",
-                    format!("a fibre of {} has zero length ({length} m)", b.name),
+                    &format!("ligaments[{bi}] ({})", b.name),
+                    format!(
+                        "fibre {fi} has zero length ({length} m between its origin and insertion)"
+                    ),
                 ));
             }
             fibres.push(out.elements.len());
@@ -346,8 +359,90 @@ pub fn contact_elbow_parts(
                 part: Some(LIGAMENT_PART.into()),
             });
         }
-        out.bundles
-            .push((b.name.to_string(), fibres, b.failure_load));
+        out.bundles.push((b.name.clone(), fibres, b.failure_load));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::ArmModel;
+
+    fn build(p: &ContactElbowParams) -> Result<ContactElbowParts, ContactElbowError> {
+        let arm = ArmModel::bundled().unwrap();
+        let frame = ForearmFrame::new(&arm);
+        let head = frame.point(0.0113, 0.0176, 0.0);
+        let bodies = Bodies {
+            humerus: 0,
+            ulna: 1,
+            radial_head: 2,
+        };
+        contact_elbow_parts(&frame, p, &head, &|x| *x, 10, &bodies)
+    }
+
+    #[test]
+    fn the_pieces_are_numbered_from_the_first_node_and_slaved_to_their_bones() {
+        // Default: the trochlea 48 × 9 nodes, the notch 25 × 9, the capitulum 37 × 9,
+        // the dish 7 × 7, and two nodes per fibre (3 + 2 + 2 + 2 fibres): 432 + 225 +
+        // 333 + 49 + 18 = 1057 nodes from node 10 on, each slaved once.
+        let parts = build(&ContactElbowParams::default()).unwrap();
+        assert_eq!(parts.nodes.len(), 1057);
+        assert_eq!(parts.slaved.len(), 1057);
+        assert!(parts.slaved.iter().all(|&(_, n)| (10..1067).contains(&n)));
+        let on = |body: usize| parts.slaved.iter().filter(|s| s.0 == body).count();
+        // The humerus: trochlea, capitulum, the 9 origins; the radius: the dish.
+        assert_eq!((on(0), on(1), on(2)), (432 + 333 + 9, 225 + 9, 49));
+        assert_eq!(parts.elements.len(), 9);
+        assert_eq!(parts.contacts.len(), 2);
+        let fibres: usize = parts.bundles.iter().map(|b| b.1.len()).sum();
+        assert_eq!(fibres, 9);
+    }
+
+    #[test]
+    fn bad_ligaments_and_parameters_are_named() {
+        // A fibre whose insertion is its origin: an error naming the bundle and fibre.
+        let mut p = ContactElbowParams::default();
+        let mut broken = p.ligaments[0].clone();
+        broken.name = "broken".into();
+        broken.insertion_bone = Bone::Humerus;
+        broken.insertions = broken.origins.clone();
+        p.ligaments.push(broken);
+        let e = build(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("ligaments[4] (broken)") && e.contains("fibre 0 has zero length"),
+            "{e}"
+        );
+        // Values out of range, each named.
+        type Spoil = fn(&mut ContactElbowParams);
+        let cases: [(Spoil, &str); 4] = [
+            (
+                |p| p.ligaments[1].toe_strain = 0.0,
+                "ligaments[1] (ucl_posterior): toe_strain",
+            ),
+            (
+                |p| p.ligaments[0].insertions.pop().map(|_| ()).unwrap(),
+                "ligaments[0] (ucl_anterior): 3 origins and 2 insertions",
+            ),
+            (
+                |p| p.ligaments[2].name = "ucl_anterior".into(),
+                "the name of an earlier bundle",
+            ),
+            (
+                |p| p.trochlea_groove_radius = 0.005,
+                "trochlea_groove_radius",
+            ),
+        ];
+        for (spoil, expected) in cases {
+            let mut p = ContactElbowParams::default();
+            spoil(&mut p);
+            let e = p.validate().unwrap_err().to_string();
+            assert!(e.contains(expected), "{e} (expected {expected})");
+        }
+        // A scenario file's form: unknown fields are refused, missing ones default.
+        let p: ContactElbowParams = serde_json::from_str(r#"{"cartilage_young": 5e6}"#).unwrap();
+        assert_eq!(p.cartilage_young, 5e6);
+        assert_eq!(p.ligaments.len(), 4);
+        assert!(serde_json::from_str::<ContactElbowParams>(r#"{"cartilage": 1}"#).is_err());
+    }
 }

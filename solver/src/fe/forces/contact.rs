@@ -273,7 +273,14 @@ fn node_hit(
     // (continuous across edges, whichever facet of a tie is taken) and the contact
     // does no work of its own as nodes slide from facet to facet.
     let d = x - pr.point;
-    let side = d.dot(&pr.normal).signum();
+    // A node level with the facet's plane, beside it, is outside: its d·n is
+    // round-off of either sign (a sub-triangle's normal is the facet's to 1e-16),
+    // so inside needs d·n below −1e-6 |d|.
+    let side = if d.dot(&pr.normal) < -1e-6 * pr.distance {
+        -1.0
+    } else {
+        1.0
+    };
     let (normal, distance) = if pr.distance > CONTACT_NORMAL_MIN_DISTANCE {
         (d * (side / pr.distance), side * pr.distance)
     } else {
