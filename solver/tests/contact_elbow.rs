@@ -263,3 +263,38 @@ fn a_contact_that_gives_way_stops_the_run_naming_the_pair_and_keeps_the_history(
     let csv = std::fs::read_to_string(out.join("soft/timeseries.csv")).unwrap();
     assert!(csv.lines().count() > 2);
 }
+
+#[test]
+fn the_flexion_limit_s_flesh_is_clear_of_the_forearm_at_88_degrees_and_meets_it_by_128() {
+    // The experimental flexion limit (off by default, docs/contact-elbow.md §8):
+    // the upper arm's anterior flesh, 40 mm about the humerus from 60 mm up it,
+    // against the deformable forearm's skin. At 88° the forearm's flesh reaches
+    // 37 mm up the humerus at most (its anterior semi-axis at the elbow): no pair
+    // touches. Turned to 128°, its skin 100 mm along the forearm lies
+    // 100 cos 40° − 37 ≈ 40 mm from the humerus axis: the surfaces meet.
+    use solver::arm::contact_elbow::ContactElbowParams;
+    let arm = ArmModel::bundled().unwrap();
+    let at = |deg: f64| {
+        let fe = build(
+            &arm,
+            &FeArmOptions {
+                drive: ElbowDrive::Free {
+                    initial_angle: deg.to_radians(),
+                },
+                lower_arm: LowerArmModel::Deformable(Box::default()),
+                elbow: ElbowModel::Contact(Box::new(ContactElbowParams {
+                    flesh_contact: true,
+                    ..ContactElbowParams::default()
+                })),
+                ..FeArmOptions::default()
+            },
+        )
+        .unwrap();
+        let flesh = fe.contact_elbow.as_ref().unwrap().flesh.unwrap();
+        let mut sim = Simulation::new(&fe.model).unwrap();
+        sim.contact_report(flesh).unwrap()
+    };
+    assert_eq!(at(88.0).active, 0);
+    let r = at(128.0);
+    assert!(r.active > 0 && r.normal_force > 0.0, "{r:?}");
+}

@@ -23,12 +23,12 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::contact_elbow::{self, Bodies, ContactElbowParams};
+use super::contact_elbow::{self, Bodies, ContactElbowParams, FleshSite};
 use super::data::{Body as ArmBody, MuscleGroup};
 use super::deformable::{
     fe_parts, generate, DeformableArm, DeformableArmParams, MassProperties, MassSum, Placement,
 };
-use super::deformable::{Bone, ForearmFrame, SliceKind};
+use super::deformable::{Bone, ForearmFrame, SliceKind, TISSUE_IN_BONE_PART, TISSUE_PART};
 use super::model::ArmModel;
 use crate::fe::curve::Curve;
 use crate::fe::model::{
@@ -257,6 +257,8 @@ pub const DRIVE_COUPLING_STIFFNESS: f64 = 1e4;
 pub struct ContactElbow {
     /// Model contact indices of the ulnohumeral and the radiocapitellar contact.
     pub contacts: [usize; 2],
+    /// The flexion limit's contact (forearm skin on upper-arm flesh), if built.
+    pub flesh: Option<usize>,
     /// Per ligament bundle: its name, its fibres' model element indices, and the
     /// load at which it fails where a source gives one [N].
     pub bundles: Vec<(String, Vec<usize>, Option<f64>)>,
@@ -645,6 +647,15 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
                     ulna: LOWER_ARM_BODY,
                     radial_head: radial_head_body,
                 },
+                // The flexion limit needs the forearm's flesh: the deformable arm's.
+                deformable
+                    .as_ref()
+                    .map(|_| FleshSite {
+                        humerus: v3(arm.data().landmarks.shoulder_centre_m) - axis_point,
+                        forearm_parts: vec![TISSUE_PART.into(), TISSUE_IN_BONE_PART.into()],
+                        theta0: arm.theta0(),
+                    })
+                    .as_ref(),
             )
             .map_err(|e| FeArmError::Option {
                 field: "elbow",
@@ -662,8 +673,10 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
             elements.extend(pieces.elements);
             surfaces = pieces.surfaces;
             contacts = pieces.contacts;
+            let flesh = contacts.iter().position(|c| c.name == contact_elbow::FLESH);
             Some(ContactElbow {
                 contacts: [0, 1],
+                flesh,
                 bundles: pieces
                     .bundles
                     .into_iter()

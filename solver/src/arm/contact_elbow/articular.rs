@@ -197,6 +197,32 @@ pub fn dish(
     )
 }
 
+/// The upper arm's anterior flesh: a band of the cylinder of radius `radius` about
+/// the line through `origin` along the unit `humerus`, from `along[0]` to
+/// `along[1]` on it, ±`half_angle` about the unit `anterior` (⟂ `humerus`),
+/// `facets` = [along, around], facing out.
+pub fn upper_arm_flesh(
+    origin: V3,
+    humerus: V3,
+    anterior: V3,
+    radius: f64,
+    along: [f64; 2],
+    half_angle: f64,
+    facets: [usize; 2],
+) -> Patch {
+    let side = humerus.cross(&anterior);
+    Patch::grid(
+        facets[0] + 1,
+        facets[1] + 1,
+        |i, j| {
+            let s = along[0] + (along[1] - along[0]) * i as f64 / facets[0] as f64;
+            let phi = -half_angle + 2.0 * half_angle * j as f64 / facets[1] as f64;
+            origin + humerus * s + (anterior * phi.cos() + side * phi.sin()) * radius
+        },
+        true,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -256,6 +282,31 @@ mod tests {
         }
         // 24 × 4 facets on the closed ring; the notch 12 × 4 on its arc.
         assert_eq!((t.facets.len(), n.facets.len()), (96, 48));
+    }
+
+    #[test]
+    fn the_upper_arm_flesh_lies_on_its_cylinder_and_faces_out() {
+        // Radius 40 mm about the z axis, 60–200 mm along it, ±60° about +x: every
+        // point 40 mm from the axis, within the span, every facet facing away.
+        let p = upper_arm_flesh(
+            V3::zeros(),
+            V3::z(),
+            V3::x(),
+            0.04,
+            [0.06, 0.2],
+            60f64.to_radians(),
+            [4, 6],
+        );
+        for x in &p.points {
+            assert!((x.xy().norm() - 0.04).abs() < 1e-15);
+            assert!(x.z >= 0.06 - 1e-15 && x.z <= 0.2 + 1e-15);
+            assert!(x.x >= 0.04 * 60f64.to_radians().cos() - 1e-15);
+        }
+        for f in &p.facets {
+            let m: V3 = f.iter().map(|&i| p.points[i]).sum::<V3>() / 4.0;
+            assert!(normal(&p, f).dot(&V3::new(m.x, m.y, 0.0)) > 0.0);
+        }
+        assert_eq!(p.facets.len(), 24);
     }
 
     #[test]

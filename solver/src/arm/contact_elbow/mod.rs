@@ -62,6 +62,18 @@ pub struct ContactElbowParams {
     /// The ligament bundles: sites, stiffness, toe strain, failure load
     /// (`ligaments.rs`; default `default_bundles()`).
     pub ligaments: Vec<ligaments::Bundle>,
+    /// The flexion limit (deformable lower arm only; off by default, not yet
+    /// usable: docs/contact-elbow.md §8): the forearm's skin against the upper
+    /// arm's anterior flesh, a rigid cylinder of this radius about the humerus from
+    /// `start` to `end` along it from the elbow axis, pressed like a soft layer of
+    /// modulus `young` and thickness `layer` (also the deepest penetration
+    /// tolerated).
+    pub flesh_contact: bool,
+    pub upper_arm_flesh_radius: f64,
+    pub upper_arm_flesh_start: f64,
+    pub upper_arm_flesh_end: f64,
+    pub flesh_young: f64,
+    pub flesh_layer: f64,
 }
 
 impl Default for ContactElbowParams {
@@ -82,6 +94,12 @@ impl Default for ContactElbowParams {
             notch_facets: [24, 8],
             ligament_stiffness_scale: 1.0,
             ligaments: ligaments::default_bundles(),
+            flesh_contact: false,
+            upper_arm_flesh_radius: 0.040,
+            upper_arm_flesh_start: 0.060,
+            upper_arm_flesh_end: 0.200,
+            flesh_young: 50e3,
+            flesh_layer: 0.020,
         }
     }
 }
@@ -113,6 +131,10 @@ impl ContactElbowParams {
             ("notch_arc_deg", self.notch_arc_deg),
             ("dish_half_angle_deg", self.dish_half_angle_deg),
             ("ligament_stiffness_scale", self.ligament_stiffness_scale),
+            ("upper_arm_flesh_radius", self.upper_arm_flesh_radius),
+            ("upper_arm_flesh_start", self.upper_arm_flesh_start),
+            ("flesh_young", self.flesh_young),
+            ("flesh_layer", self.flesh_layer),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(name, format!("{v} must be positive")));
@@ -140,6 +162,17 @@ impl ContactElbowParams {
                     "{} must exceed half the trochlea's width ({})",
                     self.trochlea_groove_radius,
                     0.5 * self.trochlea_width
+                ),
+            ));
+        }
+        if !self.upper_arm_flesh_end.is_finite()
+            || self.upper_arm_flesh_end <= self.upper_arm_flesh_start
+        {
+            return Err(invalid(
+                "upper_arm_flesh_end",
+                format!(
+                    "{} must be beyond upper_arm_flesh_start ({})",
+                    self.upper_arm_flesh_end, self.upper_arm_flesh_start
                 ),
             ));
         }
@@ -193,6 +226,15 @@ pub struct Bodies {
     pub radial_head: usize,
 }
 
+/// What the flexion limit needs of the arm: the humerus's direction from the elbow
+/// axis point (towards the shoulder) and the forearm flesh's parts.
+pub struct FleshSite {
+    pub humerus: V3,
+    pub forearm_parts: Vec<String>,
+    /// The posture the forearm frame is given in, θ0 [rad].
+    pub theta0: f64,
+}
+
 /// The contact elbow as engine data, node indices from `first_node` on.
 #[derive(Clone, Debug, Default)]
 pub struct ContactElbowParts {
@@ -215,6 +257,9 @@ pub const DISH: &str = "radial_head";
 pub const ULNOHUMERAL: &str = "ulnohumeral";
 pub const RADIOCAPITELLAR: &str = "radiocapitellar";
 pub const LIGAMENT_PART: &str = "ligament";
+pub const UPPER_ARM_FLESH: &str = "upper_arm_flesh";
+pub const FOREARM_SKIN: &str = "forearm_skin";
+pub const FLESH: &str = "flesh";
 
 /// Builds the pieces in the forearm frame at θ0; `place` carries a lower-arm point
 /// from θ0 to the run's starting posture (humerus points stay). `radial_head` is the
@@ -227,6 +272,7 @@ pub fn contact_elbow_parts(
     place: &dyn Fn(&V3) -> V3,
     first_node: usize,
     bodies: &Bodies,
+    flesh: Option<&FleshSite>,
 ) -> Result<ContactElbowParts, ContactElbowError> {
     p.validate()?;
     let spool = p.spool();
@@ -322,6 +368,53 @@ pub fn contact_elbow_parts(
     };
     out.contacts.push(contact(ULNOHUMERAL, NOTCH, TROCHLEA));
     out.contacts.push(contact(RADIOCAPITELLAR, DISH, CAPITULUM));
+    if let Some(site) = flesh.filter(|_| p.flesh_contact) {
+        // The upper arm's anterior flesh: the side the forearm closes on, i.e. the
+        // forearm's direction at 150° made ⟂ the humerus.
+        let h = site.humerus.normalize();
+        let turn = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(frame.axis),
+            150f64.to_radians() - site.theta0,
+        );
+        let f = turn * frame.forearm;
+        let a_u = (f - h * h.dot(&f)).normalize();
+        add_patch(
+            &mut out,
+            UPPER_ARM_FLESH,
+            articular::upper_arm_flesh(
+                frame.origin,
+                h,
+                a_u,
+                p.upper_arm_flesh_radius,
+                [p.upper_arm_flesh_start, p.upper_arm_flesh_end],
+                60f64.to_radians(),
+                [12, 12],
+            ),
+            bodies.humerus,
+            false,
+        );
+        out.surfaces.push(Surface {
+            name: FOREARM_SKIN.into(),
+            parts: site.forearm_parts.clone(),
+            ..Surface::default()
+        });
+        out.contacts.push(Contact {
+            name: FLESH.into(),
+            surface: UPPER_ARM_FLESH.into(),
+            nodes: None,
+            nodes_of: Some(FOREARM_SKIN.into()),
+            two_way: false,
+            penalty: Penalty::Layer {
+                young: p.flesh_young,
+                thickness: p.flesh_layer,
+            },
+            thickness: 0.0,
+            max_penetration: Some(p.flesh_layer),
+            friction: 0.0,
+            friction_velocity: None,
+            damping_ratio: p.cartilage_damping_ratio,
+        });
+    }
     // Ligaments: one node per fibre end on its bone, a tension-only spring between.
     for (bi, b) in p.ligaments.iter().enumerate() {
         let mut fibres = Vec::new();
@@ -378,7 +471,7 @@ mod tests {
             ulna: 1,
             radial_head: 2,
         };
-        contact_elbow_parts(&frame, p, &head, &|x| *x, 10, &bodies)
+        contact_elbow_parts(&frame, p, &head, &|x| *x, 10, &bodies, None)
     }
 
     #[test]

@@ -19,6 +19,7 @@ pub type Columns = Vec<(String, Vec<f64>)>;
 #[derive(Clone, Debug, PartialEq)]
 pub struct ElbowRecorder {
     contacts: [usize; 2],
+    flesh: Option<usize>,
     bundles: Vec<(String, Vec<usize>, Option<f64>)>,
     axis: V3,
     /// The forearm axis at the start (⟂ the elbow axis).
@@ -62,11 +63,15 @@ impl ElbowRecorder {
             .chain(CONTACTS.iter())
             .map(|c| (c.to_string(), Vec::new()))
             .collect();
+        if ce.flesh.is_some() {
+            columns.push(("flesh_contact_force_n".into(), Vec::new()));
+        }
         for (name, _, _) in &ce.bundles {
             columns.push((format!("ligament_{name}_n"), Vec::new()));
         }
         Some(ElbowRecorder {
             contacts: ce.contacts,
+            flesh: ce.flesh,
             bundles: ce.bundles.clone(),
             axis: n,
             forearm: f,
@@ -99,6 +104,9 @@ impl ElbowRecorder {
             rc.max_penetration * 1e3,
             uh.energy + rc.energy,
         ]);
+        if let Some(f) = self.flesh {
+            values.push(sim.contact_report(f)?.normal_force);
+        }
         for (_, fibres, _) in &self.bundles {
             let mut sum = 0.0;
             for &f in fibres {
@@ -161,6 +169,12 @@ impl ElbowRecorder {
             "radiocapitellar_penetration_max_mm".into(),
             r(max("radiocapitellar_penetration_mm"), 4),
         );
+        if self.flesh.is_some() {
+            m.insert(
+                "flesh_contact_force_max_n".into(),
+                r(max("flesh_contact_force_n"), 3),
+            );
+        }
         let mut ligaments = Map::new();
         for (name, _, failure) in &self.bundles {
             let peak = max(&format!("ligament_{name}_n"));

@@ -48,7 +48,9 @@ use crate::fe::materials::OgdenProny;
 
 pub use bones::{Bone, BoneBeam, BoneSlice, SliceKind};
 pub use calibration::{calibrate_circumferences, CalibrationTargets};
-pub use fe_parts::{fe_parts, FeParts, Placement, TISSUE_MATERIAL};
+pub use fe_parts::{
+    fe_parts, FeParts, Placement, TISSUE_IN_BONE_PART, TISSUE_MATERIAL, TISSUE_PART,
+};
 pub use frame::ForearmFrame;
 pub use hand::{HandBody, HandMassLump};
 pub use mass::{MassProperties, MassSum};

@@ -67,6 +67,9 @@ pub struct Projection {
     pub weights: [f64; 4],
     /// |x − point|.
     pub distance: f64,
+    /// Bit c set: the point lies on the facet's outer edge from corner c to c + 1
+    /// (a corner is on both of its edges).
+    pub on_edges: u8,
 }
 
 /// The closest point of a facet with `corners` (3 or 4; the rest unused) to `x`.
@@ -80,11 +83,21 @@ pub fn project(x: &V3, corners: &[V3]) -> Option<Projection> {
             let normal = n.try_normalize(0.0)?;
             let w = closest_on_triangle(x, &corners[0], &corners[1], &corners[2]);
             let point = corners[0] * w[0] + corners[1] * w[1] + corners[2] * w[2];
+            // Edge c runs from corner c to c + 1: the point is on it when the
+            // corner opposite has no weight.
+            let on_edges = (0..3).fold(0u8, |m, c| {
+                if w[(c + 2) % 3] == 0.0 {
+                    m | (1 << c)
+                } else {
+                    m
+                }
+            });
             Some(Projection {
                 point,
                 normal,
                 weights: [w[0], w[1], w[2], 0.0],
                 distance: (x - point).norm(),
+                on_edges,
             })
         }
         4 => {
@@ -102,11 +115,24 @@ pub fn project(x: &V3, corners: &[V3]) -> Option<Projection> {
                     let mut weights = [0.25 * w[2]; 4];
                     weights[i] += w[0];
                     weights[(i + 1) % 4] += w[1];
+                    // On the outer edge i when the centroid has no weight; at corner
+                    // i (or i + 1) also on the edge before (after) it.
+                    let mut on_edges = 0u8;
+                    if w[2] == 0.0 {
+                        on_edges |= 1 << i;
+                        if w[1] == 0.0 {
+                            on_edges |= 1 << ((i + 3) % 4);
+                        }
+                        if w[0] == 0.0 {
+                            on_edges |= 1 << ((i + 1) % 4);
+                        }
+                    }
                     best = Some(Projection {
                         point,
                         normal,
                         weights,
                         distance,
+                        on_edges,
                     });
                 }
             }
@@ -179,8 +205,16 @@ mod tests {
             .iter()
             .for_each(|w| assert!((w - 0.25).abs() < 1e-15));
         assert!((p.distance - 0.2).abs() < 1e-15);
+        assert_eq!(p.on_edges, 0);
         let p = project(&V3::new(1.0, 1.0, -0.1), &c).unwrap();
         assert!((p.weights[2] - 1.0).abs() < 1e-15);
+        // Corner 2 is on edges 1 (corner 1 → 2) and 2 (corner 2 → 3); beside edge 0
+        // (y < 0) the point is on it alone.
+        assert_eq!(p.on_edges, 0b0110);
+        assert_eq!(
+            project(&V3::new(0.5, -1.0, 0.0), &c).unwrap().on_edges,
+            0b0001
+        );
         let p = project(&V3::new(0.5, 0.25, 0.0), &c).unwrap();
         let expected = [0.375, 0.375, 0.125, 0.125];
         for (w, e) in p.weights.iter().zip(expected) {

@@ -23,6 +23,10 @@ pub(crate) struct Facet {
     /// K A²/V of the hexahedron this facet is a face of (before the penalty's
     /// scale factor), if it is one.
     pub segment_stiffness: Option<f64>,
+    /// Bit c set: the edge from corner c to c + 1 is the surface's boundary (no
+    /// other facet has it). A node whose nearest point is on such an edge is beside
+    /// the surface, not in it.
+    pub free_edges: u8,
 }
 
 impl Facet {
@@ -168,10 +172,13 @@ fn build_surface(
                 nodes,
                 corners: f.len(),
                 segment_stiffness: solid,
+                free_edges: 0,
             },
             p,
         ));
     }
+    // The exterior of the listed parts' hexahedra together: the faces no other of
+    // them shares (a face between two listed parts is inside the surface).
     for (j, part) in def.parts.iter().enumerate() {
         if !model.parts.contains(part) {
             return Err(SimError::invalid(
@@ -179,9 +186,19 @@ fn build_surface(
                 format!("part \"{part}\" is not in parts"),
             ));
         }
-        // Faces of the part's hexahedra that no other of its hexahedra shares.
+        let has_hexes = model
+            .elements
+            .iter()
+            .any(|el| matches!(el, Element::Hex8 { part: Some(p), .. } if p == part));
+        if !has_hexes {
+            return Err(SimError::invalid(
+                format!("{path}.parts[{j}]"),
+                format!("part \"{part}\" has no hex8 elements"),
+            ));
+        }
+    }
+    if !def.parts.is_empty() {
         let mut count: BTreeMap<Vec<usize>, (usize, usize, [usize; 4])> = BTreeMap::new();
-        let mut any = false;
         for (e, el) in model.elements.iter().enumerate() {
             if let Element::Hex8 {
                 nodes,
@@ -189,10 +206,9 @@ fn build_surface(
                 ..
             } = el
             {
-                if p != part {
+                if !def.parts.contains(p) {
                     continue;
                 }
-                any = true;
                 for f in FACES {
                     let face = f.map(|i| nodes[i]);
                     count
@@ -202,12 +218,6 @@ fn build_surface(
                 }
             }
         }
-        if !any {
-            return Err(SimError::invalid(
-                format!("{path}.parts[{j}]"),
-                format!("part \"{part}\" has no hex8 elements"),
-            ));
-        }
         // In element order (the map is keyed by nodes): deterministic and local.
         let mut exterior: Vec<(usize, [usize; 4])> = count
             .into_values()
@@ -215,14 +225,16 @@ fn build_surface(
             .map(|c| (c.1, c.2))
             .collect();
         exterior.sort_unstable();
+        let parts = def.parts.join(", ");
         for (e, face) in exterior {
             facets.push((
                 Facet {
                     nodes: face,
                     corners: 4,
                     segment_stiffness: segment_stiffness(model, x, e, &face),
+                    free_edges: 0,
                 },
-                format!("{path} (part {part}): the exterior face {face:?} of elements[{e}]"),
+                format!("{path} (parts {parts}): the exterior face {face:?} of elements[{e}]"),
             ));
         }
     }
@@ -233,6 +245,25 @@ fn build_surface(
         ));
     }
     check_facets(&facets, x)?;
+    // Boundary edges: those of one facet only.
+    let mut uses: HashMap<(usize, usize), usize> = HashMap::new();
+    let undirected = |a: usize, b: usize| (a.min(b), a.max(b));
+    for (f, _) in &facets {
+        let n = f.nodes();
+        for c in 0..f.corners {
+            *uses
+                .entry(undirected(n[c], n[(c + 1) % f.corners]))
+                .or_default() += 1;
+        }
+    }
+    for (f, _) in facets.iter_mut() {
+        let n = f.nodes;
+        for c in 0..f.corners {
+            if uses[&undirected(n[c], n[(c + 1) % f.corners])] == 1 {
+                f.free_edges |= 1 << c;
+            }
+        }
+    }
     let mut all_nodes: Vec<usize> = facets
         .iter()
         .flat_map(|(f, _)| f.nodes().to_vec())

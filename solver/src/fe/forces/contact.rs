@@ -266,6 +266,11 @@ fn node_hit(
     }
     let (f, pr) = best?;
     let facet = &main.facets[f];
+    // Nearest to the surface's boundary (an edge of one facet only): the node is
+    // beside the surface, past its edge, neither in front of it nor behind it.
+    if pr.on_edges & facet.free_edges != 0 {
+        return None;
+    }
     // The gap is the signed distance to the faceted surface, along the line from
     // the closest point to the node: the facet's normal when the node is over the
     // facet, the direction from an edge or corner when the closest point is on one.
