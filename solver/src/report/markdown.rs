@@ -47,8 +47,9 @@ pub fn write_report(
     let _ = writeln!(md, "# armsim: simulations of Table 3\n");
     let _ = writeln!(
         md,
-        "Simulations on the FE arm (revolute elbow, 12 Hill muscles; the rigid lower arm, or the \
-         deformable one where a run says so: 26, 27 and 33 by default), \
+        "Simulations on the FE arm (12 Hill muscles; the rigid lower arm, or the deformable one \
+         where a run says so: 26–28, 33 and 34 by default; the revolute elbow, or the contact \
+         elbow where a run says so: 28 and 34 by default), \
          written by `armsim matrix`. Per simulation: `sim<id>/timeseries.csv`, `summary.json`, `plot.png`. \
          Definitions: `docs/armsim.md`.\n"
     );
@@ -413,14 +414,14 @@ fn closed_loop_section(
     )?;
     let _ = writeln!(
         md,
-        "## Closed loop (simulations 26–33)\n\nThe FE arm as FMI master of the controller (docs/closed-loop.md). \
+        "## Closed loop (simulations 26–34)\n\nThe FE arm as FMI master of the controller (docs/closed-loop.md). \
          Paper = Table 3's setup; run = what this project ran. **The elbow damper is not in the paper's model**: \
          it stands in for a damping source the rigid lower arm lacks and is sized for stability \
          (docs/closed-loop.md §3); runs without feedback have none.\n\n![closed loop](closed_loop_angles.png)\n"
     );
     let _ = writeln!(
         md,
-        "| sim | load case | paper: lower arm, elbow, added mass | run: lower arm, elbow damper (not in the paper) | gains kp, ki, kd | controller | min / peak angle (°) at (s) | final (°) | peak a_f, a_e | H (ms) | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|---|"
+        "| sim | load case | paper: lower arm, elbow, added mass | run: lower arm, elbow, elbow damper (not in the paper) | gains kp, ki, kd | controller | min / peak angle (°) at (s) | final (°) | peak a_f, a_e | H (ms) | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in runs {
         // The gains actually run (a --gains override) are in the summary.
@@ -457,13 +458,14 @@ fn closed_loop_section(
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {:?}, {:?}, {} kg | {}, {} | {}, {}, {} | {} | {} at {} | {} | {}, {} | {} | {} |",
+            "| {} | {} | {:?}, {:?}, {} kg | {}, {}, {} | {}, {}, {} | {} | {} at {} | {} | {}, {} | {} | {} |",
             r.id,
             r.load_case,
             paper.0,
             paper.1,
             paper.2,
             text("lower_arm"),
+            text("elbow_joint"),
             match num(r, "elbow_damping_nms_per_rad") {
                 Some(d) if d > 0.0 => format!("{d} N m s/rad"),
                 _ => "none".into(),
