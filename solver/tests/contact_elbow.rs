@@ -170,7 +170,7 @@ fn a_flexion_sweep_turns_about_the_hinge_axis_within_what_the_cartilage_allows()
 fn simulation_28_holds_the_posture_with_its_energy_balanced_and_reports_the_elbow() {
     // Simulation 28 (gravity on the deformable lower arm on the contact elbow,
     // gains 20/10/1) over its first 0.12 s, the controller in process. The
-    // engine's energy balance error stays within 1 % (the bound for 28);
+    // engine's energy balance error stays within 1 % (the bound asked of 28);
     // the run completes; the summary and the time history carry the elbow's
     // out-of-plane motion, contacts and ligaments; the penetration stays within
     // the cartilage (2 mm).
