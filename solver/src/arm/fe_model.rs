@@ -140,15 +140,6 @@ pub enum ElbowModel {
     Contact(Box<ContactElbowParams>),
 }
 
-impl ElbowModel {
-    pub fn name(&self) -> &'static str {
-        match self {
-            ElbowModel::Revolute => "revolute",
-            ElbowModel::Contact(_) => "contact",
-        }
-    }
-}
-
 /// What the lower arm is made of.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub enum LowerArmModel {

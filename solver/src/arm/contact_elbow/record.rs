@@ -142,38 +142,50 @@ impl ElbowRecorder {
             let s = 10f64.powi(d);
             json!((v * s).round() / s)
         };
+        // (summary key, column, its largest value or its last, decimals)
+        let figures = [
+            ("out_of_plane_max_deg", "out_of_plane_deg", true, 4),
+            ("varus_valgus_deg", "varus_valgus_deg", false, 4),
+            ("axial_rotation_deg", "axial_rotation_deg", false, 4),
+            (
+                "elbow_centre_translation_max_mm",
+                "elbow_centre_translation_mm",
+                true,
+                4,
+            ),
+            ("ulnohumeral_force_max_n", "ulnohumeral_force_n", true, 3),
+            (
+                "ulnohumeral_penetration_max_mm",
+                "ulnohumeral_penetration_mm",
+                true,
+                4,
+            ),
+            (
+                "radiocapitellar_force_max_n",
+                "radiocapitellar_force_n",
+                true,
+                3,
+            ),
+            (
+                "radiocapitellar_penetration_max_mm",
+                "radiocapitellar_penetration_mm",
+                true,
+                4,
+            ),
+            (
+                "flesh_contact_force_max_n",
+                "flesh_contact_force_n",
+                true,
+                3,
+            ),
+        ];
         let mut m = Map::new();
-        m.insert("out_of_plane_max_deg".into(), r(max("out_of_plane_deg"), 4));
-        m.insert("varus_valgus_deg".into(), r(last("varus_valgus_deg"), 4));
-        m.insert(
-            "axial_rotation_deg".into(),
-            r(last("axial_rotation_deg"), 4),
-        );
-        m.insert(
-            "elbow_centre_translation_max_mm".into(),
-            r(max("elbow_centre_translation_mm"), 4),
-        );
-        m.insert(
-            "ulnohumeral_force_max_n".into(),
-            r(max("ulnohumeral_force_n"), 3),
-        );
-        m.insert(
-            "ulnohumeral_penetration_max_mm".into(),
-            r(max("ulnohumeral_penetration_mm"), 4),
-        );
-        m.insert(
-            "radiocapitellar_force_max_n".into(),
-            r(max("radiocapitellar_force_n"), 3),
-        );
-        m.insert(
-            "radiocapitellar_penetration_max_mm".into(),
-            r(max("radiocapitellar_penetration_mm"), 4),
-        );
-        if self.flesh.is_some() {
-            m.insert(
-                "flesh_contact_force_max_n".into(),
-                r(max("flesh_contact_force_n"), 3),
-            );
+        for (key, column, largest, decimals) in figures {
+            // The flesh contact's column is there only when the arm has it.
+            if self.columns.iter().any(|(n, _)| n == column) {
+                let v = if largest { max(column) } else { last(column) };
+                m.insert(key.into(), r(v, decimals));
+            }
         }
         let mut ligaments = Map::new();
         for (name, _, failure) in &self.bundles {

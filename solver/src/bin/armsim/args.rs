@@ -56,15 +56,8 @@ pub(crate) struct RunArgs {
     /// Closed loop: end time [s] instead of the scenario's duration.
     #[arg(long, value_name = "SECONDS")]
     stop: Option<f64>,
-    /// The lower arm instead of Table 3's (rigid for 1–25 and 29–32, deformable for
-    /// 26, 27 and 33): one rigid body, or the generated FE forearm.
-    #[arg(long, value_enum)]
-    lower_arm: Option<LowerArmArg>,
-    /// The elbow instead of Table 3's (the contact elbow for 28 and 34, the hinge
-    /// for the rest): a revolute joint, or bones in contact held by ligaments (needs
-    /// the deformable lower arm).
-    #[arg(long, value_enum)]
-    elbow: Option<ElbowArg>,
+    #[command(flatten)]
+    arm: ArmChoiceArgs,
     /// Deformable lower arm: write the deformed mesh to <out>/sim<id>/mesh/ (VTU files
     /// and mesh.pvd for ParaView) every SECONDS of simulated time; 0 = none.
     #[arg(long, value_name = "SECONDS", default_value_t = 0.01)]
@@ -73,6 +66,28 @@ pub(crate) struct RunArgs {
     /// (docs/closed-loop.md §3; 0 = docs/model.md §6's joint without it).
     #[arg(long, value_name = "NMS_PER_RAD")]
     elbow_damping: Option<f64>,
+}
+
+/// The parts of the arm a run may take instead of Table 3's (`run`, `matrix`, `bench`).
+#[derive(clap::Args, Debug)]
+pub(crate) struct ArmChoiceArgs {
+    /// The lower arm instead of Table 3's (rigid for 1–25 and 29–32, deformable for
+    /// 26–28, 33 and 34): one rigid body, or the generated FE forearm.
+    #[arg(long, value_enum)]
+    lower_arm: Option<LowerArmArg>,
+    /// The elbow instead of Table 3's (the contact elbow for 28 and 34, the hinge
+    /// for the rest): a revolute joint, or bones in contact held by ligaments.
+    #[arg(long, value_enum)]
+    elbow: Option<ElbowArg>,
+}
+
+impl ArmChoiceArgs {
+    pub(crate) fn lower_arm(&self) -> Option<LowerArm> {
+        self.lower_arm.map(LowerArmArg::table3)
+    }
+    pub(crate) fn elbow(&self) -> Option<ElbowJoint> {
+        self.elbow.map(ElbowArg::table3)
+    }
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -148,14 +163,14 @@ impl RunArgs {
                 stop: self.stop,
                 gains,
                 elbow_damping: self.elbow_damping,
-                lower_arm: self.lower_arm.map(LowerArmArg::table3),
-                elbow: self.elbow.map(ElbowArg::table3),
+                lower_arm: self.arm.lower_arm(),
+                elbow: self.arm.elbow(),
                 mesh: None,
                 profile: false,
                 progress: false,
             },
-            lower_arm: self.lower_arm.map(LowerArmArg::table3),
-            elbow: self.elbow.map(ElbowArg::table3),
+            lower_arm: self.arm.lower_arm(),
+            elbow: self.arm.elbow(),
             ..RunOptions::default()
         })
     }

@@ -4,7 +4,7 @@
 use solver::arm::ArmModel;
 use solver::scenario::{self, ClosedLoopOptions, ClosedLoopScenario, ControllerChoice};
 
-use crate::args::{CouplingArgs, ElbowArg, LowerArmArg};
+use crate::args::{ArmChoiceArgs, CouplingArgs};
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct BenchArgs {
@@ -21,12 +21,8 @@ pub(crate) struct BenchArgs {
     /// deformable arm).
     #[arg(long, value_name = "SECONDS")]
     stop: Option<f64>,
-    /// The lower arm instead of Table 3's.
-    #[arg(long, value_enum)]
-    lower_arm: Option<LowerArmArg>,
-    /// The elbow instead of Table 3's.
-    #[arg(long, value_enum)]
-    elbow: Option<ElbowArg>,
+    #[command(flatten)]
+    arm: ArmChoiceArgs,
     /// Time the in-process controller only (not the FMU).
     #[arg(long)]
     in_process: bool,
@@ -47,8 +43,7 @@ pub(crate) fn cmd_bench(arm: &ArmModel, args: &BenchArgs) -> Result<(), String> 
     let macro_step = args.coupling.macro_step()?;
     let id = args.id.or(args.sim).unwrap_or(32);
     let scenario = ClosedLoopScenario::table3(id).map_err(|e| e.to_string())?;
-    let lower_arm = args.lower_arm.map(LowerArmArg::table3);
-    let elbow = args.elbow.map(ElbowArg::table3);
+    let (lower_arm, elbow) = (args.arm.lower_arm(), args.arm.elbow());
     let duration = args.stop.unwrap_or(scenario.duration_s);
     println!(
         "simulation {id} ({}, {} lower arm, {} elbow), {duration} s simulated, H = {} ms, median of {} runs\n",
