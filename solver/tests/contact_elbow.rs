@@ -265,36 +265,49 @@ fn a_contact_that_gives_way_stops_the_run_naming_the_pair_and_keeps_the_history(
 }
 
 #[test]
-fn the_flexion_limit_s_flesh_is_clear_of_the_forearm_at_88_degrees_and_meets_it_by_128() {
-    // The experimental flexion limit (off by default, docs/contact-elbow.md §8):
-    // the upper arm's anterior flesh, 40 mm about the humerus from 60 mm up it,
-    // against the deformable forearm's skin. At 88° the forearm's flesh reaches
-    // 37 mm up the humerus at most (its anterior semi-axis at the elbow): no pair
-    // touches. Turned to 128°, its skin 100 mm along the forearm lies
-    // 100 cos 40° − 37 ≈ 40 mm from the humerus axis: the surfaces meet.
-    use solver::arm::contact_elbow::ContactElbowParams;
+fn the_flexion_limit_s_fleshes_are_clear_at_88_degrees_and_meet_by_128_on_either_lower_arm() {
+    // The flexion limit (docs/contact-elbow.md §2.1): the upper arm's anterior
+    // flesh, a band of the cylinder of radius R = 40 mm about the humerus from
+    // 60 mm up it, against the forearm's anterior skin (its anterior semi-axis
+    // d ≈ 37 mm near the elbow). With β = 180° − θ between forearm and humerus, a
+    // skin point x along the forearm lies s = x cos β + d sin β up the humerus and
+    // r = x sin β − d cos β from its axis.
+    // * At 88° (β = 92°, cos β < 0) s ≤ d < 60 mm: no skin point reaches the
+    //   band, so no node is active.
+    // * At 128° (β = 52°) the skin from x = 50 mm (s = 60) to x = 80 mm (r = 40) is
+    //   inside the cylinder, by up to 23 mm: far more than the facets' chord error
+    //   (R (1 − cos 10°) = 0.6 mm) or the nodes' 14 mm spacing can hide.
+    // The same on both lower arms: the bands ride with the bones.
     let arm = ArmModel::bundled().unwrap();
-    let at = |deg: f64| {
-        let fe = build(
-            &arm,
-            &FeArmOptions {
-                drive: ElbowDrive::Free {
-                    initial_angle: deg.to_radians(),
+    for lower_arm in [
+        LowerArmModel::Rigid,
+        LowerArmModel::Deformable(Box::default()),
+    ] {
+        let at = |deg: f64| {
+            let fe = build(
+                &arm,
+                &FeArmOptions {
+                    drive: ElbowDrive::Free {
+                        initial_angle: deg.to_radians(),
+                    },
+                    lower_arm: lower_arm.clone(),
+                    elbow: ElbowModel::Contact(Box::default()),
+                    ..FeArmOptions::default()
                 },
-                lower_arm: LowerArmModel::Deformable(Box::default()),
-                elbow: ElbowModel::Contact(Box::new(ContactElbowParams {
-                    flesh_contact: true,
-                    ..ContactElbowParams::default()
-                })),
-                ..FeArmOptions::default()
-            },
-        )
-        .unwrap();
-        let flesh = fe.contact_elbow.as_ref().unwrap().flesh.unwrap();
-        let mut sim = Simulation::new(&fe.model).unwrap();
-        sim.contact_report(flesh).unwrap()
-    };
-    assert_eq!(at(88.0).active, 0);
-    let r = at(128.0);
-    assert!(r.active > 0 && r.normal_force > 0.0, "{r:?}");
+            )
+            .unwrap();
+            let flesh = fe.contact_elbow.as_ref().unwrap().flesh.unwrap();
+            let mut sim = Simulation::new(&fe.model).unwrap();
+            sim.contact_report(flesh).unwrap()
+        };
+        assert_eq!(at(88.0).active, 0, "{lower_arm:?}");
+        let r = at(128.0);
+        assert!(r.active > 0 && r.normal_force > 0.0, "{lower_arm:?}: {r:?}");
+        // The deepest overlap is the 23 mm of the estimate above within the
+        // envelope's taper (d shrinks along the forearm) and the band's ±60°.
+        assert!(
+            r.max_penetration > 0.010 && r.max_penetration < 0.030,
+            "{r:?}"
+        );
+    }
 }

@@ -26,9 +26,10 @@ use nalgebra::{Matrix3, Vector3};
 use super::contact_elbow::{self, Bodies, ContactElbowParams, FleshSite};
 use super::data::{Body as ArmBody, MuscleGroup};
 use super::deformable::{
-    fe_parts, generate, DeformableArm, DeformableArmParams, MassProperties, MassSum, Placement,
+    fe_parts, forearm_envelope, generate, DeformableArm, DeformableArmParams, MassProperties,
+    MassSum, Placement,
 };
-use super::deformable::{Bone, ForearmFrame, SliceKind, TISSUE_IN_BONE_PART, TISSUE_PART};
+use super::deformable::{Bone, ForearmFrame, SliceKind};
 use super::model::ArmModel;
 use crate::fe::curve::Curve;
 use crate::fe::model::{
@@ -627,31 +628,37 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
                 }
             };
             let point = |x: &Vector3<f64>| arm.lower_arm_point(x, theta_start);
-            let pieces = contact_elbow::contact_elbow_parts(
-                &ForearmFrame::new(arm),
-                params,
-                &radial_head,
-                &point,
-                nodes.len(),
-                &Bodies {
-                    humerus: UPPER_ARM_BODY,
-                    ulna: LOWER_ARM_BODY,
-                    radial_head: radial_head_body,
-                },
-                // The flexion limit needs the forearm's flesh: the deformable arm's.
-                deformable
-                    .as_ref()
-                    .map(|_| FleshSite {
+            let pieces =
+                contact_elbow::contact_elbow_parts(
+                    &ForearmFrame::new(arm),
+                    params,
+                    &radial_head,
+                    &point,
+                    nodes.len(),
+                    &Bodies {
+                        humerus: UPPER_ARM_BODY,
+                        ulna: LOWER_ARM_BODY,
+                        radial_head: radial_head_body,
+                    },
+                    // The flexion limit's forearm flesh: the deformable arm's skin, or
+                    // on the rigid arm the skin the deformable arm's defaults would give.
+                    Some(&FleshSite {
                         humerus: v3(arm.data().landmarks.shoulder_centre_m) - axis_point,
-                        forearm_parts: vec![TISSUE_PART.into(), TISSUE_IN_BONE_PART.into()],
+                        forearm_skin: match &deformable {
+                            Some((mesh, _)) => mesh.envelope.clone(),
+                            None => forearm_envelope(arm, &DeformableArmParams::default())
+                                .map_err(|e| FeArmError::Option {
+                                    field: "elbow",
+                                    message: format!("the flexion limit's forearm skin: {e}"),
+                                })?,
+                        },
                         theta0: arm.theta0(),
-                    })
-                    .as_ref(),
-            )
-            .map_err(|e| FeArmError::Option {
-                field: "elbow",
-                message: e.to_string(),
-            })?;
+                    }),
+                )
+                .map_err(|e| FeArmError::Option {
+                    field: "elbow",
+                    message: e.to_string(),
+                })?;
             nodes.extend(pieces.nodes);
             for (b, k) in pieces.slaved {
                 if b == UPPER_ARM_BODY {

@@ -3,7 +3,9 @@
 //! its groove concave along the axis) and capitulum (a sphere centred on the axis),
 //! the ulna's trochlear notch (the trochlea's parallel surface at the cartilage
 //! thickness, over the notch's arc) and the radial head's dish (a spherical cap
-//! concentric with the capitulum). Built in the forearm frame at θ0 (x along f,
+//! concentric with the capitulum); and, for the flexion limit, the two fleshes
+//! that meet in deep flexion: a band of the upper arm's anterior flesh and one of
+//! the forearm's. Built in the forearm frame at θ0 (x along f,
 //! lateral along n, anterior along a); the lower arm's pieces are placed by the caller.
 //!
 //! Facets run counter-clockwise seen from the side they face: the humerus's
@@ -11,7 +13,7 @@
 
 use nalgebra::Vector3;
 
-use crate::arm::deformable::ForearmFrame;
+use crate::arm::deformable::{Envelope, ForearmFrame};
 
 type V3 = Vector3<f64>;
 
@@ -223,6 +225,30 @@ pub fn upper_arm_flesh(
     )
 }
 
+/// The forearm's anterior flesh: its skin (the `skin` envelope's elliptical
+/// sections, in the θ0 posture) from `along[0]` to `along[1]` along the forearm
+/// from the elbow axis, ±`half_angle` (the ellipse's parameter) about the anterior
+/// direction, `facets` = [along, around], facing out.
+pub fn forearm_flesh(
+    skin: &Envelope,
+    along: [f64; 2],
+    half_angle: f64,
+    facets: [usize; 2],
+) -> Patch {
+    let fr = &skin.frame;
+    Patch::grid(
+        facets[0] + 1,
+        facets[1] + 1,
+        |i, j| {
+            let x = along[0] + (along[1] - along[0]) * i as f64 / facets[0] as f64;
+            let phi = -half_angle + 2.0 * half_angle * j as f64 / facets[1] as f64;
+            let (w, d) = skin.semi_axes(x);
+            fr.line(x) + fr.axis * (w * phi.sin()) + fr.anterior * (d * phi.cos())
+        },
+        true,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -305,6 +331,33 @@ mod tests {
         for f in &p.facets {
             let m: V3 = f.iter().map(|&i| p.points[i]).sum::<V3>() / 4.0;
             assert!(normal(&p, f).dot(&V3::new(m.x, m.y, 0.0)) > 0.0);
+        }
+        assert_eq!(p.facets.len(), 24);
+    }
+
+    #[test]
+    fn the_forearm_flesh_lies_on_the_skin_and_faces_out() {
+        // The deformable arm's default envelope: every point on the skin (its
+        // level (ℓ/w)² + (α/d)² is 1), on the anterior side, within the span; every
+        // facet facing away from the forearm's line.
+        let arm = ArmModel::bundled().unwrap();
+        let skin = crate::arm::deformable::forearm_envelope(
+            &arm,
+            &crate::arm::deformable::DeformableArmParams::default(),
+        )
+        .unwrap();
+        let p = forearm_flesh(&skin, [0.02, 0.16], 60f64.to_radians(), [6, 4]);
+        let fr = &skin.frame;
+        for x in &p.points {
+            assert!((skin.level(x) - 1.0).abs() < 1e-12, "{}", skin.level(x));
+            assert!(fr.across(x).1 > 0.0);
+            let s = fr.along(x);
+            assert!(s >= 0.02 - 1e-12 && s <= 0.16 + 1e-12);
+        }
+        for f in &p.facets {
+            let m: V3 = f.iter().map(|&i| p.points[i]).sum::<V3>() / 4.0;
+            let out = m - fr.line(fr.along(&m));
+            assert!(normal(&p, f).dot(&out) > 0.0);
         }
         assert_eq!(p.facets.len(), 24);
     }

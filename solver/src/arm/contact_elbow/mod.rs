@@ -19,7 +19,7 @@ pub mod record;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::arm::deformable::ForearmFrame;
+use crate::arm::deformable::{Envelope, ForearmFrame};
 use crate::fe::model::{Contact, Element, ForceLaw, Node, Penalty, Surface};
 use articular::Spool;
 use ligaments::Bone;
@@ -62,16 +62,21 @@ pub struct ContactElbowParams {
     /// The ligament bundles: sites, stiffness, toe strain, failure load
     /// (`ligaments.rs`; default `default_bundles()`).
     pub ligaments: Vec<ligaments::Bundle>,
-    /// The flexion limit (deformable lower arm only; off by default, not yet
-    /// usable: docs/contact-elbow.md §8): the forearm's skin against the upper
-    /// arm's anterior flesh, a rigid cylinder of this radius about the humerus from
-    /// `start` to `end` along it from the elbow axis, pressed like a soft layer of
-    /// modulus `young` and thickness `layer` (also the deepest penetration
+    /// The flexion limit: the two fleshes that meet in deep flexion, as bands that
+    /// ride with their bones (docs/contact-elbow.md §2.1). The upper arm's
+    /// anterior flesh is a band of the cylinder of radius `upper_arm_flesh_radius`
+    /// about the humerus, from `upper_arm_flesh_start` to `upper_arm_flesh_end` up
+    /// it from the elbow axis; the forearm's is its skin from `forearm_flesh_start`
+    /// to `forearm_flesh_end` along it. Where they overlap, both tissues are
+    /// compressed in series: a soft layer of modulus `flesh_young` and thickness
+    /// `flesh_layer` (the two fleshes' depths together; also the deepest overlap
     /// tolerated).
     pub flesh_contact: bool,
     pub upper_arm_flesh_radius: f64,
     pub upper_arm_flesh_start: f64,
     pub upper_arm_flesh_end: f64,
+    pub forearm_flesh_start: f64,
+    pub forearm_flesh_end: f64,
     pub flesh_young: f64,
     pub flesh_layer: f64,
 }
@@ -94,12 +99,14 @@ impl Default for ContactElbowParams {
             notch_facets: [24, 8],
             ligament_stiffness_scale: 1.0,
             ligaments: ligaments::default_bundles(),
-            flesh_contact: false,
+            flesh_contact: true,
             upper_arm_flesh_radius: 0.040,
             upper_arm_flesh_start: 0.060,
             upper_arm_flesh_end: 0.200,
+            forearm_flesh_start: 0.020,
+            forearm_flesh_end: 0.160,
             flesh_young: 50e3,
-            flesh_layer: 0.020,
+            flesh_layer: 0.040,
         }
     }
 }
@@ -133,6 +140,7 @@ impl ContactElbowParams {
             ("ligament_stiffness_scale", self.ligament_stiffness_scale),
             ("upper_arm_flesh_radius", self.upper_arm_flesh_radius),
             ("upper_arm_flesh_start", self.upper_arm_flesh_start),
+            ("forearm_flesh_start", self.forearm_flesh_start),
             ("flesh_young", self.flesh_young),
             ("flesh_layer", self.flesh_layer),
         ] {
@@ -165,16 +173,26 @@ impl ContactElbowParams {
                 ),
             ));
         }
-        if !self.upper_arm_flesh_end.is_finite()
-            || self.upper_arm_flesh_end <= self.upper_arm_flesh_start
-        {
-            return Err(invalid(
+        for (end, start, v_end, v_start) in [
+            (
                 "upper_arm_flesh_end",
-                format!(
-                    "{} must be beyond upper_arm_flesh_start ({})",
-                    self.upper_arm_flesh_end, self.upper_arm_flesh_start
-                ),
-            ));
+                "upper_arm_flesh_start",
+                self.upper_arm_flesh_end,
+                self.upper_arm_flesh_start,
+            ),
+            (
+                "forearm_flesh_end",
+                "forearm_flesh_start",
+                self.forearm_flesh_end,
+                self.forearm_flesh_start,
+            ),
+        ] {
+            if !v_end.is_finite() || v_end <= v_start {
+                return Err(invalid(
+                    end,
+                    format!("{v_end} must be beyond {start} ({v_start})"),
+                ));
+            }
         }
         if self.notch_arc_deg >= 360.0 {
             return Err(invalid(
@@ -227,10 +245,10 @@ pub struct Bodies {
 }
 
 /// What the flexion limit needs of the arm: the humerus's direction from the elbow
-/// axis point (towards the shoulder) and the forearm flesh's parts.
+/// axis point (towards the shoulder) and the forearm's skin.
 pub struct FleshSite {
     pub humerus: V3,
-    pub forearm_parts: Vec<String>,
+    pub forearm_skin: Envelope,
     /// The posture the forearm frame is given in, θ0 [rad].
     pub theta0: f64,
 }
@@ -258,7 +276,19 @@ pub const ULNOHUMERAL: &str = "ulnohumeral";
 pub const RADIOCAPITELLAR: &str = "radiocapitellar";
 pub const LIGAMENT_PART: &str = "ligament";
 pub const UPPER_ARM_FLESH: &str = "upper_arm_flesh";
-pub const FOREARM_SKIN: &str = "forearm_skin";
+pub const FOREARM_FLESH: &str = "forearm_flesh";
+
+/// Each flesh band covers ±60° about the side the other closes on. The forearm's
+/// nodes are the ones pressed: 14 mm apart along it (140 mm by default), 20° of
+/// the ellipse round it, less than the 40 mm layer they press, so the pressure it
+/// spreads is smooth. The upper arm's facets need only follow a cylinder: exact
+/// along it, 20° chords round it (0.6 mm inside the 40 mm cylinder). Few nodes
+/// and facets keep the search cheap: every forearm node is within the contact's
+/// reach (twice its 40 mm bound) of every facet in most postures, so each costs a
+/// closest-point projection per facet.
+const FLESH_HALF_ANGLE_DEG: f64 = 60.0;
+const FOREARM_FLESH_FACETS: [usize; 2] = [10, 6];
+const UPPER_ARM_FLESH_FACETS: [usize; 2] = [1, 6];
 pub const FLESH: &str = "flesh";
 
 /// Builds the pieces in the forearm frame at θ0; `place` carries a lower-arm point
@@ -387,22 +417,32 @@ pub fn contact_elbow_parts(
                 a_u,
                 p.upper_arm_flesh_radius,
                 [p.upper_arm_flesh_start, p.upper_arm_flesh_end],
-                60f64.to_radians(),
-                [12, 12],
+                FLESH_HALF_ANGLE_DEG.to_radians(),
+                UPPER_ARM_FLESH_FACETS,
             ),
             bodies.humerus,
             false,
         );
-        out.surfaces.push(Surface {
-            name: FOREARM_SKIN.into(),
-            parts: site.forearm_parts.clone(),
-            ..Surface::default()
-        });
+        // The forearm's band rides with the ulna (on the deformable arm, its
+        // proximal patch): the flesh mesh does not carry it, so a load on a few
+        // skin nodes cannot crush the soft elements under them (docs/contact-elbow.md §2.1).
+        add_patch(
+            &mut out,
+            FOREARM_FLESH,
+            articular::forearm_flesh(
+                &site.forearm_skin,
+                [p.forearm_flesh_start, p.forearm_flesh_end],
+                FLESH_HALF_ANGLE_DEG.to_radians(),
+                FOREARM_FLESH_FACETS,
+            ),
+            bodies.ulna,
+            true,
+        );
         out.contacts.push(Contact {
             name: FLESH.into(),
             surface: UPPER_ARM_FLESH.into(),
             nodes: None,
-            nodes_of: Some(FOREARM_SKIN.into()),
+            nodes_of: Some(FOREARM_FLESH.into()),
             two_way: false,
             penalty: Penalty::Layer {
                 young: p.flesh_young,

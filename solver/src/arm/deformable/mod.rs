@@ -117,6 +117,15 @@ pub struct DeformableArm {
     pub wave_speed: f64,
 }
 
+/// The forearm's skin as [`generate`] would mesh it from `p`, without meshing: the
+/// rigid lower arm's flexion limit takes its flesh from it.
+pub fn forearm_envelope(
+    arm: &ArmModel,
+    p: &DeformableArmParams,
+) -> Result<Envelope, DeformableArmError> {
+    Ok(layout(arm, p)?.envelope)
+}
+
 /// What the engine needs to know about the layout, computed before meshing.
 struct Layout {
     frame: ForearmFrame,
