@@ -1,7 +1,8 @@
 //! The exported FMI 2.0 C API (common and co-simulation functions).
 //!
-//! Every instance-bound function goes through [`call`]: it rejects a NULL or foreign
-//! component pointer, traces the call under logCalls, checks the state machine table of
+//! Every instance-bound function goes through [`call`]: it looks the component up in
+//! the handle table (`handles.rs`; NULL, freed and foreign values are refused there,
+//! never dereferenced), traces the call under logCalls, checks the state machine table of
 //! `states.rs` (one line per function), runs the body inside `catch_unwind`, and turns a
 //! failure into one log line plus fmi2Error (the instance enters the error state, as FMI
 //! 2.0 prescribes after fmi2Error) or a panic into fmi2Fatal. A status query the FMU
@@ -10,8 +11,10 @@
 //! length the master gives.
 
 // The safety contract of every `unsafe extern "C"` function here is the FMI 2.0
-// standard itself (valid pointers of the documented lengths); misuse that can be
-// detected (NULL, foreign or freed objects, wrong state) is rejected at run time.
+// standard itself (valid pointers of the documented lengths for the arrays, strings
+// and out-parameters); misuse that can be detected (NULL, foreign or freed handles,
+// wrong state) is rejected at run time. Handles (fmi2Component, fmi2FMUstate) are
+// never dereferenced, so any value is safe there.
 #![allow(clippy::missing_safety_doc)]
 // Argument names are those of fmi2Functions.h, so the code reads against the standard.
 #![allow(non_snake_case)]
@@ -22,10 +25,11 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use fmi_sys::fmi2::*;
 
-use crate::instance::{Instance, SlaveState, INSTANCE_TAG};
+use crate::handles::{self, handle_of, pointer_of, Handle};
+use crate::instance::{Instance, SlaveState};
 use crate::logger::{Category, Logger};
 use crate::model_description::GUID;
-use crate::snapshot::{self, Snapshot, SNAPSHOT_TAG};
+use crate::snapshot;
 use crate::states::{is_allowed, Func, State};
 
 const OK: fmi2Status = fmi2Status_fmi2OK;
@@ -45,29 +49,6 @@ fn panic_text(payload: &(dyn Any + Send)) -> String {
     }
 }
 
-/// The instance behind `c`, if `c` is a live instance of this library.
-unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
-    let p = c as *mut Instance;
-    if p.is_null() || (p as usize) % std::mem::align_of::<Instance>() != 0 {
-        return None;
-    }
-    // SAFETY: non-NULL and aligned; the master promises a pointer from fmi2Instantiate.
-    // The tag catches freed instances and other objects (e.g. an fmi2FMUstate).
-    let inst = unsafe { &mut *p };
-    (inst.tag == INSTANCE_TAG).then_some(inst)
-}
-
-/// The snapshot behind `s`, if `s` is a live FMU state of this library.
-unsafe fn snapshot_ref<'a>(s: fmi2FMUstate) -> Option<&'a mut Snapshot> {
-    let p = s as *mut Snapshot;
-    if p.is_null() || (p as usize) % std::mem::align_of::<Snapshot>() != 0 {
-        return None;
-    }
-    // SAFETY: as in `instance`.
-    let snap = unsafe { &mut *p };
-    (snap.tag == SNAPSHOT_TAG).then_some(snap)
-}
-
 /// Records an error on the instance: one log line, and the error state (fatal stays).
 fn fail(inst: &mut Instance, message: &str) {
     inst.logger.log(ERROR, Category::StatusError, message);
@@ -84,10 +65,19 @@ unsafe fn call(
     trace: impl FnOnce() -> String,
     body: impl FnOnce(&mut Instance) -> Outcome,
 ) -> fmi2Status {
-    let Some(inst) = (unsafe { instance(c) }) else {
-        // No instance, so no logger to report through.
-        return ERROR;
-    };
+    // An unknown handle (NULL, freed, foreign, an FMU state) or an instance already in
+    // a call has no logger we may use: fmi2Error, nothing logged (docs/fmu.md).
+    handles::with_instance(handle_of(c), |inst| run(inst, func, name, trace, body)).unwrap_or(ERROR)
+}
+
+/// The part of [`call`] that runs with the instance locked.
+fn run(
+    inst: &mut Instance,
+    func: Func,
+    name: &str,
+    trace: impl FnOnce() -> String,
+    body: impl FnOnce(&mut Instance) -> Outcome,
+) -> fmi2Status {
     let result = catch_unwind(AssertUnwindSafe(|| {
         if inst.logger.enabled(Category::Calls) {
             inst.logger
@@ -268,22 +258,30 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 &format!("fmi2Instantiate(instanceName={name}, loggingOn={loggingOn})"),
             );
         }
-        Box::into_raw(Box::new(Instance::new(logger))) as fmi2Component
+        // The master gets a handle from the table, not the instance's address.
+        let instance = Instance::new(logger);
+        match handles::insert_instance(instance) {
+            Some(h) => pointer_of(h),
+            None => std::ptr::null_mut(),
+        }
     });
     result.unwrap_or(std::ptr::null_mut())
 }
 
+/// Frees a live instance and the FMU states it owns; any other value (NULL, freed,
+/// foreign) is a no-op: the function returns nothing, and an unknown handle has no
+/// logger to report through.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     let _ = catch_unwind(|| {
-        // SAFETY: see `instance`.
-        if let Some(inst) = unsafe { instance(c) } {
-            if inst.logger.enabled(Category::Calls) {
-                inst.logger.log(OK, Category::Calls, "fmi2FreeInstance()");
+        if let Some(instance) = handles::remove_instance(handle_of(c)) {
+            // Busy only if a call on it is running elsewhere: then nothing is logged,
+            // and that call's reference keeps the instance alive until it returns.
+            if let Ok(inst) = instance.try_lock() {
+                if inst.logger.enabled(Category::Calls) {
+                    inst.logger.log(OK, Category::Calls, "fmi2FreeInstance()");
+                }
             }
-            inst.tag = 0;
-            // SAFETY: `c` came from Box::into_raw in fmi2Instantiate and is live (tag).
-            drop(unsafe { Box::from_raw(c as *mut Instance) });
         }
     });
 }
@@ -529,28 +527,36 @@ pub unsafe extern "C" fn fmi2SetString(
 // FMU state: get, set, free, serialize
 // ---------------------------------------------------------------------------------
 
-/// Stores `slave_state` in `*slot`: in the snapshot already there (FMI 2.0 allows the
-/// master to pass a previous state back for reuse), or in a new one.
-unsafe fn store_snapshot(slot: *mut fmi2FMUstate, slave_state: SlaveState) -> Result<(), String> {
+/// Stores `slave_state` in `*slot`: under the FMU state already there (FMI 2.0 allows
+/// the master to pass a previous state back for reuse), or under a new handle; the
+/// state then belongs to instance `owner`.
+unsafe fn store_snapshot(
+    slot: *mut fmi2FMUstate,
+    owner: Handle,
+    slave_state: SlaveState,
+) -> Result<(), String> {
     if slot.is_null() {
         return Err("FMUstate is NULL".into());
     }
-    // SAFETY: non-NULL pointer to the master's fmi2FMUstate variable.
+    // SAFETY: non-NULL pointer to the master's fmi2FMUstate variable (FMI 2.0).
     let current = unsafe { *slot };
     if current.is_null() {
-        let boxed = Box::new(Snapshot::new(slave_state));
+        let h = handles::insert_state(owner, slave_state).ok_or("no FMU state handle left")?;
         // SAFETY: as above.
-        unsafe { *slot = Box::into_raw(boxed) as fmi2FMUstate };
+        unsafe { *slot = pointer_of(h) };
         return Ok(());
     }
-    // SAFETY: see `snapshot_ref`.
-    match unsafe { snapshot_ref(current) } {
-        Some(snap) => {
-            snap.slave_state = slave_state;
-            Ok(())
-        }
-        None => Err("*FMUstate is neither NULL nor an FMU state of this FMU".into()),
+    if handles::replace_state(handle_of(current), owner, slave_state) {
+        Ok(())
+    } else {
+        Err("*FMUstate is neither NULL nor a live FMU state of this FMU".into())
     }
+}
+
+/// The live FMU state behind `s`.
+fn live_state(s: fmi2FMUstate) -> Result<std::sync::Arc<SlaveState>, String> {
+    handles::state(handle_of(s))
+        .ok_or_else(|| "FMUstate is NULL or not a live FMU state of this FMU".into())
 }
 
 #[no_mangle]
@@ -558,6 +564,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
     c: fmi2Component,
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
+    let owner = handle_of(c);
     unsafe {
         call(
             c,
@@ -565,7 +572,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
             "fmi2GetFMUstate",
             String::new,
             |inst| {
-                store_snapshot(FMUstate, inst.slave_state.clone())?;
+                store_snapshot(FMUstate, owner, inst.slave_state.clone())?;
                 Ok(OK)
             },
         )
@@ -581,9 +588,8 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstat
             "fmi2SetFMUstate",
             String::new,
             |inst| {
-                let snap = snapshot_ref(FMUstate)
-                    .ok_or("FMUstate is NULL or not an FMU state of this FMU")?;
-                inst.slave_state = snap.slave_state.clone();
+                let state = live_state(FMUstate)?;
+                inst.slave_state = SlaveState::clone(&state);
                 event(
                     inst,
                     &format!(
@@ -616,11 +622,9 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
                 if current.is_null() {
                     return Ok(OK); // nothing to free
                 }
-                let snap =
-                    snapshot_ref(current).ok_or("*FMUstate is not an FMU state of this FMU")?;
-                snap.tag = 0;
-                // SAFETY: live snapshot (tag) allocated by Box::into_raw in store_snapshot.
-                drop(Box::from_raw(current as *mut Snapshot));
+                if !handles::remove_state(handle_of(current)) {
+                    return Err("*FMUstate is not a live FMU state of this FMU".into());
+                }
                 *FMUstate = std::ptr::null_mut();
                 Ok(OK)
             },
@@ -641,12 +645,11 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
             "fmi2SerializedFMUstateSize",
             String::new,
             |_| {
-                let snap = snapshot_ref(FMUstate)
-                    .ok_or("FMUstate is NULL or not an FMU state of this FMU")?;
+                let state = live_state(FMUstate)?;
                 if size.is_null() {
                     return Err("size is NULL".into());
                 }
-                *size = snapshot::encoded_len(&snap.slave_state);
+                *size = snapshot::encoded_len(&state);
                 Ok(OK)
             },
         )
@@ -667,9 +670,8 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
             "fmi2SerializeFMUstate",
             || format!("size={size}"),
             |_| {
-                let snap = snapshot_ref(FMUstate)
-                    .ok_or("FMUstate is NULL or not an FMU state of this FMU")?;
-                let bytes = snapshot::encode(&snap.slave_state);
+                let state = live_state(FMUstate)?;
+                let bytes = snapshot::encode(&state);
                 if size < bytes.len() {
                     return Err(format!(
                         "buffer of {size} bytes is too small: the state needs {}",
@@ -692,6 +694,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
+    let owner = handle_of(c);
     unsafe {
         call(
             c,
@@ -702,7 +705,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
                 let bytes = slice_arg(serializedState as *const u8, size, "serializedState")?;
                 let slave_state = snapshot::decode(bytes)
                     .map_err(|e| format!("serialized state rejected: {e}"))?;
-                store_snapshot(FMUstate, slave_state)?;
+                store_snapshot(FMUstate, owner, slave_state)?;
                 event(inst, &format!("FMU state deserialized ({size} bytes)"));
                 Ok(OK)
             },
@@ -1054,9 +1057,7 @@ mod tests {
     }
 
     fn state_of(c: fmi2Component) -> State {
-        unsafe { instance(c) }
-            .map(|i| i.slave_state.state)
-            .expect("live instance")
+        handles::with_instance(handle_of(c), |i| i.slave_state.state).expect("live instance")
     }
 
     #[test]
@@ -1184,7 +1185,39 @@ mod tests {
             let mut odd = [0u64; 3];
             let misaligned = (odd.as_mut_ptr() as *mut u8).add(1) as fmi2Component;
             assert_eq!(fmi2Reset(misaligned), ERROR);
+            // A buffer that starts like an instance of the old layout (a tag word) is
+            // still foreign: nothing is read through it.
+            let mut fake = [0x4e4d_4349_4e53_5421u64, 0, 0, 0];
+            let fake_c = fake.as_mut_ptr() as fmi2Component;
+            assert_eq!(fmi2Reset(fake_c), ERROR);
+            fmi2FreeInstance(fake_c);
+            fmi2FreeInstance(misaligned);
+            assert_eq!(fake, [0x4e4d_4349_4e53_5421u64, 0, 0, 0], "untouched");
             fmi2FreeInstance(c);
+            // Freed: refused, and freeing again is a no-op.
+            assert_eq!(fmi2Reset(c), ERROR);
+            fmi2FreeInstance(c);
+        }
+    }
+
+    /// fmi2FreeInstance frees the FMU states the instance owns: their handles are
+    /// unknown afterwards, also to another instance.
+    #[test]
+    fn freeing_an_instance_frees_its_states() {
+        let f = callbacks();
+        let guid = std::ffi::CString::new(GUID).expect("no NUL");
+        let a = instantiate(&guid, &f);
+        let b = instantiate(&guid, &f);
+        let mut snap: fmi2FMUstate = std::ptr::null_mut();
+        unsafe {
+            assert_eq!(fmi2GetFMUstate(a, &mut snap), OK);
+            // A live state of another instance is a value any instance can restore.
+            assert_eq!(fmi2SetFMUstate(b, snap), OK);
+            fmi2FreeInstance(a);
+            assert_eq!(fmi2SetFMUstate(b, snap), ERROR);
+            assert_eq!(fmi2Reset(b), OK);
+            assert_eq!(fmi2FreeFMUstate(b, &mut snap), ERROR, "already freed");
+            fmi2FreeInstance(b);
         }
     }
 }

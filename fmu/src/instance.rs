@@ -272,14 +272,9 @@ impl SlaveState {
     }
 }
 
-/// Tag stored in every live instance, checked at each entry point, so that a pointer to
-/// something else (a freed instance, an FMU state passed as a component) is rejected
-/// instead of being used as an instance.
-pub const INSTANCE_TAG: u64 = 0x4e4d_4349_4e53_5421; // "NMCINST!"
-
-/// The object behind an `fmi2Component`.
+/// The object behind an `fmi2Component` (reached through `handles`, never through the
+/// master's pointer value itself).
 pub struct Instance {
-    pub tag: u64,
     pub logger: Logger,
     pub slave_state: SlaveState,
 }
@@ -287,7 +282,6 @@ pub struct Instance {
 impl Instance {
     pub fn new(logger: Logger) -> Instance {
         Instance {
-            tag: INSTANCE_TAG,
             logger,
             slave_state: SlaveState::new(),
         }

@@ -65,6 +65,11 @@ pub struct Logger {
     enabled: [bool; Category::ALL.len()],
 }
 
+// SAFETY: FMI 2.0 lets a master call an instance from any thread, one call at a time
+// (the handle table's per-instance lock enforces that); the callback and the
+// environment pointer are the master's, only handed back to the master's own logger.
+unsafe impl Send for Logger {}
+
 /// The `"%s"` format through which every message goes.
 const PERCENT_S: &CStr = c"%s";
 

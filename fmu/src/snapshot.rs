@@ -1,7 +1,7 @@
-//! FMU state snapshots (fmi2GetFMUstate & co.) and their byte format
-//! (fmi2SerializeFMUstate & co.).
+//! The byte format of FMU states (fmi2SerializeFMUstate & co.); the states themselves
+//! (fmi2GetFMUstate & co.) live in the handle table (`handles.rs`).
 //!
-//! A snapshot is a copy of the instance's [`SlaveState`]: the FMI machine state,
+//! An FMU state is a copy of the instance's [`SlaveState`]: the FMI machine state,
 //! parameter and input values, the experiment's times and the controller. It excludes
 //! the logger, the instance name and the master's environment pointer, which belong to
 //! the instance that restores it.
@@ -49,24 +49,6 @@ const _: () = assert!(
     PARAMETERS.len() as u64 == N_PARAMS,
     "controller::PARAMETERS changed: serialized FMU states need a new format version"
 );
-
-/// Tag stored in every live snapshot (cf. `INSTANCE_TAG`).
-pub const SNAPSHOT_TAG: u64 = 0x4e4d_4353_4e41_5021; // "NMCSNAP!"
-
-/// The object behind an `fmi2FMUstate`.
-pub struct Snapshot {
-    pub tag: u64,
-    pub slave_state: SlaveState,
-}
-
-impl Snapshot {
-    pub fn new(slave_state: SlaveState) -> Snapshot {
-        Snapshot {
-            tag: SNAPSHOT_TAG,
-            slave_state,
-        }
-    }
-}
 
 fn fingerprint() -> u64 {
     u64::from(crc32fast::hash(GUID.as_bytes()))

@@ -110,14 +110,15 @@ const ERR: u32 = State::Error.bit();
 const FATAL: u32 = State::Fatal.bit();
 
 /// The states in which `func` may be called (FMI 2.0.4, table of §4.2.4).
-/// Departures from the letter of the standard, both on the safe side:
-/// - fmi2FreeInstance is accepted in every state, also fatal, so that a master can
-///   always give the memory back;
-/// - fmi2SetDebugLogging is accepted in fatal too, it touches nothing but the logger.
+/// One departure from the letter of the standard, on the safe side: fmi2FreeInstance
+/// (which returns no status, so there is nothing to refuse with) is accepted in every
+/// state, also fatal, so that a master can always give the memory back.
+/// fmi2SetDebugLogging follows the table: refused in fatal (accepting it there was a
+/// departure until the calling-sequence fuzz harness compared the FMU with the table).
 pub const fn allowed(func: Func) -> u32 {
     let any_but_busy = INST | INIT | DONE | FAIL | CANC | TERM | ERR;
     match func {
-        Func::SetDebugLogging => any_but_busy | BUSY | FATAL,
+        Func::SetDebugLogging => any_but_busy | BUSY,
         Func::FreeInstance => any_but_busy | BUSY | FATAL,
         Func::SetupExperiment | Func::EnterInitializationMode => INST,
         Func::ExitInitializationMode => INIT,
@@ -215,5 +216,7 @@ mod tests {
             assert!(!is_allowed(f, State::Fatal), "{f:?} in fatal");
         }
         assert!(is_allowed(Func::FreeInstance, State::Fatal));
+        // The standard's table has no fatal column entry for fmi2SetDebugLogging.
+        assert!(!is_allowed(Func::SetDebugLogging, State::Fatal));
     }
 }
