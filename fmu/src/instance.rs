@@ -252,6 +252,18 @@ impl SlaveState {
                 self.time
             ));
         }
+        // The controller's clock is the sum of its steps; checking the communication
+        // point against it too keeps the two clocks within one tolerance of each other
+        // (otherwise a master off by the tolerance at every step could drive them
+        // apart without bound), an invariant a restored state is checked against.
+        if let Some(c) = &self.controller {
+            if (communication_point - c.time()).abs() > tolerance {
+                return Err(format!(
+                    "currentCommunicationPoint = {communication_point} does not match the controller's time {}",
+                    c.time()
+                ));
+            }
+        }
         let next_time = communication_point + h;
         if let Some(stop) = self.stop_time {
             if next_time > stop + TIME_TOLERANCE * stop.abs().max(1.0) {
@@ -451,6 +463,15 @@ mod tests {
         // A master that accumulates t += h is within the tolerance.
         c.do_step(0.001 + 1e-15, 0.001)
             .expect("rounding-level mismatch is accepted");
+        // A master ahead by 0.9 tolerance at every step: accepted once, but the second
+        // time the point is 1.8 tolerances from the controller's clock (the sum of the
+        // steps), so the two clocks cannot drift apart.
+        let mut c = running();
+        let ahead = 0.9 * TIME_TOLERANCE;
+        c.do_step(c.time + ahead, 1e-3)
+            .expect("within the tolerance");
+        let err = c.do_step(c.time + ahead, 1e-3).unwrap_err();
+        assert!(err.contains("controller's time"), "{err}");
         let mut c = SlaveState::new();
         c.setup_experiment(0.0, Some(0.002)).expect("setup");
         c.enter_initialization_mode();

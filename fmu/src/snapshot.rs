@@ -33,7 +33,7 @@
 
 use controller::{ActivationState, Controller, ControllerState, Params, PARAMETERS};
 
-use crate::instance::SlaveState;
+use crate::instance::{SlaveState, TIME_TOLERANCE};
 use crate::model_description::GUID;
 use crate::states::State;
 
@@ -286,10 +286,14 @@ pub fn decode(bytes: &[u8]) -> Result<SlaveState, String> {
             r.bytes.len() - r.pos
         ));
     }
-    if matches!(state, State::StepComplete | State::Terminated) && controller.is_none() {
-        return Err(format!("machine state {state} without a controller"));
+    // One encoding per state: an undefined stop time is written as +0.0, so any other
+    // word there is not a state this FMU wrote.
+    if !stop_defined && stop_time.to_bits() != 0 {
+        return Err(format!(
+            "stop_time = {stop_time} while no stop time is defined (written as 0)"
+        ));
     }
-    Ok(SlaveState {
+    let slave_state = SlaveState {
         state,
         params,
         elbow_angle,
@@ -298,8 +302,119 @@ pub fn decode(bytes: &[u8]) -> Result<SlaveState, String> {
         stop_time: stop_defined.then_some(stop_time),
         time,
         controller,
-    })
+    };
+    check_reachable(&slave_state)?;
+    Ok(slave_state)
 }
+
+/// The invariants every state an instance can be in satisfies (so every state that
+/// fmi2GetFMUstate can capture), beyond each field being well-formed, which `decode`
+/// and `Controller::from_state` check. A state that breaks one was never an instance's
+/// state, whatever its checksum: restoring it would put the instance somewhere no
+/// sequence of calls leads.
+///
+/// Each rule names where it comes from in `instance.rs` / `ffi.rs`.
+pub fn check_reachable(s: &SlaveState) -> Result<(), String> {
+    // The machine states an instance can be in when fmi2GetFMUstate runs: the table
+    // refuses it in fatal, and stepInProgress, stepFailed, stepCanceled are never
+    // entered (states.rs).
+    let controller_expected = match s.state {
+        State::Instantiated | State::InitializationMode => Some(false),
+        State::StepComplete | State::Terminated => Some(true),
+        // Error is entered from any state, before or after initialization.
+        State::Error => None,
+        State::StepInProgress | State::StepFailed | State::StepCanceled | State::Fatal => {
+            return Err(format!(
+                "machine state {}: no instance of this FMU is in it when its state is taken",
+                s.state
+            ));
+        }
+    };
+    // The controller exists from a successful fmi2ExitInitializationMode until
+    // fmi2Reset; stepComplete and terminated come after the first, instantiated and
+    // initializationMode only before it.
+    if let Some(expected) = controller_expected {
+        if s.controller.is_some() != expected {
+            return Err(format!(
+                "machine state {} {} a controller",
+                s.state,
+                if expected { "without" } else { "with" }
+            ));
+        }
+    }
+    // setup_experiment: stopTime >= startTime.
+    if let Some(stop) = s.stop_time {
+        if stop < s.start_time {
+            return Err(format!(
+                "stop_time = {stop} before start_time = {}",
+                s.start_time
+            ));
+        }
+        // do_step refuses a step past the stop time beyond this tolerance.
+        if s.time > stop + TIME_TOLERANCE * stop.abs().max(1.0) {
+            return Err(format!("time = {} past stop_time = {stop}", s.time));
+        }
+    }
+    let Some(c) = &s.controller else {
+        // Before initialization the FMU's time is the start time (setup_experiment,
+        // enter_initialization_mode), bit for bit.
+        if s.time.to_bits() != s.start_time.to_bits() {
+            return Err(format!(
+                "time = {} differs from start_time = {} before initialization",
+                s.time, s.start_time
+            ));
+        }
+        return Ok(());
+    };
+    // Controller::from_state has validated the parameters (Params::validate), the
+    // finiteness and ranges of the dynamic state and the order of the history; what
+    // ties the controller to the rest of the slave state is checked here.
+    let cs = c.state();
+    // The controller starts at start_time and only moves forward (h > 0).
+    if cs.time < s.start_time {
+        return Err(format!(
+            "controller time {} before start_time = {}",
+            cs.time, s.start_time
+        ));
+    }
+    // do_step checks the communication point against both clocks, so they differ by
+    // at most one tolerance plus rounding: twice the tolerance at the largest |t| of
+    // the run (times increase from start_time, so that is |start_time| or |time|).
+    let scale = 1f64.max(s.start_time.abs()).max(s.time.abs());
+    let drift = (s.time - cs.time).abs();
+    if drift > 2.0 * TIME_TOLERANCE * scale {
+        return Err(format!(
+            "time = {} and controller time = {} differ by {drift:e}: more than the steps allow",
+            s.time, cs.time
+        ));
+    }
+    // The delay line: the first sample is (start_time, y0) and later ones are recorded
+    // at the controller's times, so none is before start_time (nor, checked by
+    // from_state, after the controller's time); pruning (controller::delay) keeps at
+    // most one sample at or before time - T_de.
+    if let Some(&(t0, _)) = cs.history.first() {
+        if t0 < s.start_time {
+            return Err(format!(
+                "delay-line sample at {t0} before start_time = {}",
+                s.start_time
+            ));
+        }
+    }
+    if let Some(&(t1, _)) = cs.history.get(1) {
+        if t1 <= cs.time - s.params.t_de {
+            return Err(format!(
+                "delay line holds samples older than needed (second sample at {t1}, cutoff {}): not a pruned history",
+                cs.time - s.params.t_de
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod mutations;
+#[cfg(test)]
+mod refusals;
 
 #[cfg(test)]
 mod tests {
