@@ -951,8 +951,14 @@ impl Harness {
             .map(|vr| {
                 let v = vars.iter().find(|v| v.vr == *vr);
                 match v {
-                    Some(v) if v.causality == "parameter" && !self.rng.chance(0.1) => {
-                        v.start.expect("start") * self.rng.pick(&[0.5, 1.0, 1.5, 1.5, -1.0])
+                    Some(v) if v.causality == "parameter" => {
+                        // Only values whose validity the model knows (Model::params_valid)
+                        // or non-finite ones (refused when set).
+                        if self.rng.chance(0.1) {
+                            self.rng.pick(&[f64::NAN, f64::INFINITY, f64::NEG_INFINITY])
+                        } else {
+                            v.start.expect("start") * self.rng.pick(&[0.5, 1.0, 1.5, 1.5, -1.0])
+                        }
                     }
                     _ => self.real_value(),
                 }
@@ -980,7 +986,13 @@ impl Harness {
                                 || match v.causality.as_str() {
                                     "input" => false,
                                     "parameter" if before_init => false,
-                                    "parameter" => v.variability != "tunable" || *x < 0.0,
+                                    // A gain is validated where it lands: the last value given for
+                                    // it in this call (an earlier one is overwritten).
+                                    "parameter" => {
+                                        let last = vrs.iter().zip(&values).rfind(|(r, _)| *r == vr);
+                                        v.variability != "tunable"
+                                            || last.is_some_and(|(_, y)| *y < 0.0)
+                                    }
                                     _ => true,
                                 }
                         }
