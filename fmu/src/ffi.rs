@@ -549,14 +549,14 @@ unsafe fn store_snapshot(
     if handles::replace_state(handle_of(current), owner, slave_state) {
         Ok(())
     } else {
-        Err("*FMUstate is neither NULL nor a live FMU state of this FMU".into())
+        Err("*FMUstate is neither NULL nor an FMU state of this FMU (unknown or freed)".into())
     }
 }
 
 /// The live FMU state behind `s`.
 fn live_state(s: fmi2FMUstate) -> Result<std::sync::Arc<SlaveState>, String> {
     handles::state(handle_of(s))
-        .ok_or_else(|| "FMUstate is NULL or not a live FMU state of this FMU".into())
+        .ok_or_else(|| "FMUstate is NULL or not an FMU state of this FMU (unknown or freed)".into())
 }
 
 #[no_mangle]
@@ -623,7 +623,9 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
                     return Ok(OK); // nothing to free
                 }
                 if !handles::remove_state(handle_of(current)) {
-                    return Err("*FMUstate is not a live FMU state of this FMU".into());
+                    return Err(
+                        "*FMUstate is not an FMU state of this FMU (unknown or freed)".into(),
+                    );
                 }
                 *FMUstate = std::ptr::null_mut();
                 Ok(OK)

@@ -11,7 +11,7 @@
 //!   exactly those bytes and that an instance can run from without failing in any
 //!   other way than by a refusal.
 //!
-//! Case counts: 1024 + 4096 + 4096 (the figures of docs/reliability.md).
+//! Case counts: 1024 + 4096 + 4096 + 4096 (the figures of docs/reliability.md).
 
 use proptest::prelude::*;
 
