@@ -237,11 +237,18 @@ pub(crate) fn validate_gains(kp: f64, ki: f64, kd: f64) -> Result<(), ParamError
     non_negative("kd", kd)
 }
 
+/// The smallest muscle-group capacity M_f, M_e accepted [N m]: a millinewton-metre,
+/// four orders below any elbow's (the paper's 68.8 and 38.6 N m), and far enough
+/// from zero that the split u/M stays finite for any moment demand a finite loop
+/// makes of a physical angle error.
+pub const MIN_CAPACITY: f64 = 1e-3;
+
 impl Params {
     /// Checks every parameter; the first violation is returned, naming it.
     ///
     /// Rules: gains ≥ 0; T_f, T_ne, T_naa, T_nad > 0 (they divide); T_de ≥ 0
-    /// (0 = no delay); M_f, M_e > 0 (they divide); c_f, c_e ∈ [0, 1];
+    /// (0 = no delay); M_f, M_e ≥ [`MIN_CAPACITY`] (they divide: a capacity of
+    /// 5e-324 N m passes `> 0` but makes u/M overflow to ∞); c_f, c_e ∈ [0, 1];
     /// a_min ∈ [0, 1) (a_min = 1 would pin both muscles fully on);
     /// max_internal_step > 0; everything finite.
     pub fn validate(&self) -> Result<(), ParamError> {
@@ -251,8 +258,10 @@ impl Params {
         positive("t_ne", self.t_ne)?;
         positive("t_naa", self.t_naa)?;
         positive("t_nad", self.t_nad)?;
-        positive("m_f", self.m_f)?;
-        positive("m_e", self.m_e)?;
+        for (name, m) in [("m_f", self.m_f), ("m_e", self.m_e)] {
+            positive(name, m)?;
+            in_range(name, m, MIN_CAPACITY, f64::INFINITY, false)?;
+        }
         in_range("c_f", self.c_f, 0.0, 1.0, true)?;
         in_range("c_e", self.c_e, 0.0, 1.0, true)?;
         in_range("a_min", self.a_min, 0.0, 1.0, false)?;
@@ -272,6 +281,29 @@ impl Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_capacity_too_small_to_divide_by_is_refused_by_name() {
+        // 5e-324 N m (the smallest subnormal) is > 0, yet 1 N m / 5e-324 is ∞: the
+        // split's excitation would leave the controller infinite. The floor is
+        // accepted, and just below it is refused naming the parameter.
+        for (name, set) in [
+            ("m_f", (|p: &mut Params, v| p.m_f = v) as fn(&mut Params, f64)),
+            ("m_e", |p: &mut Params, v| p.m_e = v),
+        ] {
+            let mut p = Params::default();
+            set(&mut p, 5e-324);
+            assert!((1.0 / 5e-324f64).is_infinite());
+            match p.validate() {
+                Err(ParamError::OutOfRange { name: n, .. }) => assert_eq!(n, name),
+                other => panic!("{name}: {other:?}"),
+            }
+            set(&mut p, MIN_CAPACITY);
+            p.validate().unwrap();
+            set(&mut p, MIN_CAPACITY * 0.999);
+            assert!(p.validate().is_err());
+        }
+    }
 
     #[test]
     fn defaults_are_the_paper_values_and_valid() {
