@@ -593,6 +593,7 @@ fn simulate_follows_fmpy_semantics() {
         input: Some(table),
         set: vec!["kd=2".to_string()],
         log: false,
+        call_timeout: None,
     };
     let mut out = Vec::new();
     let summary = simulate_to_writer(&fmu, &options, &mut out, Path::new("mem")).expect("simulate");

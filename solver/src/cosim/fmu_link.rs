@@ -6,6 +6,7 @@
 //! before the run with a message that names the variable.
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use super::fmi::{Causality, Fmu, Instance, InstanceOptions, ValueReference, VariableType};
 use super::master::{ControllerLink, LinkInputs, LinkOutputs};
@@ -41,6 +42,19 @@ impl FmuController {
         stop: f64,
         inputs: LinkInputs,
     ) -> Result<FmuController, String> {
+        FmuController::with_timeout(path, params, start, stop, inputs, None)
+    }
+
+    /// [`FmuController::new`], every FMI call awaited at most `call_timeout`
+    /// (`InstanceOptions::call_timeout`: on a worker thread, abandoned if it hangs).
+    pub fn with_timeout(
+        path: &Path,
+        params: &controller::Params,
+        start: f64,
+        stop: f64,
+        inputs: LinkInputs,
+        call_timeout: Option<Duration>,
+    ) -> Result<FmuController, String> {
         let fmu = Fmu::load(path).map_err(|e| e.to_string())?;
         let vr = |name: &str, causality: Causality| {
             fmu.value_reference(name, &[causality], VariableType::Real)
@@ -62,7 +76,13 @@ impl FmuController {
             param_values.push(parameter.get(params));
         }
         let mut instance = fmu
-            .instantiate("armsim-controller", &InstanceOptions::default())
+            .instantiate(
+                "armsim-controller",
+                &InstanceOptions {
+                    call_timeout,
+                    ..InstanceOptions::default()
+                },
+            )
             .map_err(|e| e.to_string())?;
         let fail = |e: super::fmi::FmiError| e.to_string();
         instance
@@ -97,6 +117,13 @@ impl ControllerLink for FmuController {
         self.instance
             .get_real(&self.outputs, &mut v)
             .map_err(|e| e.to_string())?;
+        // An output that is not a number would go into the FE muscles and fail
+        // there, far from its cause: name the variable here.
+        if let Some((name, value)) = OUTPUTS.iter().zip(v).find(|(_, x)| !x.is_finite()) {
+            return Err(format!(
+                "fmi2GetReal gave output {name} = {value}; the controller's outputs must be finite numbers"
+            ));
+        }
         Ok(LinkOutputs {
             flexor_activation: v[0],
             extensor_activation: v[1],

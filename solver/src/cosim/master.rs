@@ -187,7 +187,9 @@ pub struct ClosedLoopTrace {
     pub fe_profile: Option<StepProfile>,
     /// Why the run stopped before `MasterOptions::stop`, if it did: the FE model
     /// failed while advancing (an inverted element, a non-finite state, the energy
-    /// balance). The history above runs up to the last macro step it completed.
+    /// balance), or the controller failed after the start (an FMI status other
+    /// than fmi2OK or fmi2Warning, a call over the time limit, a non-finite
+    /// output). The history above runs up to the last macro step it completed.
     pub stopped: Option<Stopped>,
     /// The contact elbow's samples (out-of-plane motion, contacts, ligaments),
     /// when the arm has one.
@@ -198,12 +200,14 @@ pub struct ClosedLoopTrace {
     pub energy_drift_max: f64,
 }
 
-/// An FE failure that ended a run early ([`ClosedLoopTrace::stopped`]).
+/// A failure that ended a run early ([`ClosedLoopTrace::stopped`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stopped {
-    /// When it was detected [s] (the FE model's time).
+    /// When it was detected [s] (the FE model's time; for the controller, the
+    /// time of the failing call).
     pub time: f64,
-    /// The engine's message (it names the element, its part and the quantity).
+    /// The engine's message (it names the element, its part and the quantity), or
+    /// the controller's (it names the FMU, the function and the status).
     pub message: String,
 }
 
@@ -211,9 +215,10 @@ pub struct Stopped {
 /// if the stop time is not a multiple of H). The FE model must have been built
 /// with the controller's initial activations (so t = 0 is consistent), and the
 /// controller must be initialized at t = 0. If the FE model fails while advancing
-/// (an inverted element, a non-finite state), the run ends there and returns the
-/// history so far with [`ClosedLoopTrace::stopped`] set; set-up, coupling and
-/// controller failures are errors.
+/// (an inverted element, a non-finite state) or the controller fails after t = 0
+/// (its step or its outputs), the run ends there and returns the history so far
+/// with [`ClosedLoopTrace::stopped`] set; set-up and coupling failures, and the
+/// controller's at t = 0, are errors.
 pub fn run(
     fe: &FeArm,
     link: &mut dyn ControllerLink,
@@ -287,9 +292,31 @@ pub fn run_observed(
             elbow_angle_reference: opts.reference,
         };
         let c0 = Instant::now();
-        link.do_step(t, t_next - t, inputs).map_err(ctl_err(t))?;
-        out = link.outputs().map_err(ctl_err(t_next))?;
+        let stepped = link
+            .do_step(t, t_next - t, inputs)
+            .map_err(|m| (t, m))
+            .and_then(|()| link.outputs().map_err(|m| (t_next, m)));
         tr.controller_time_s += c0.elapsed().as_secs_f64();
+        out = match stepped {
+            Ok(o) => o,
+            Err((at, message)) => {
+                // The controller failed mid-run (a status other than fmi2OK, a call
+                // over the time limit, an output that is not a number): the FE
+                // state and the history up to t are sound, so keep them (the
+                // caller writes them, marked incomplete) and say who failed, where.
+                tr.stopped = Some(Stopped {
+                    time: at,
+                    message: MasterError::Controller {
+                        link: link_name.clone(),
+                        time: at,
+                        message,
+                    }
+                    .to_string(),
+                });
+                tr.macro_steps = k;
+                break;
+            }
+        };
         sim.set_group_activation(FLEXOR_MATERIAL, out.flexor_activation)
             .map_err(fe_err(t))?;
         sim.set_group_activation(EXTENSOR_MATERIAL, out.extensor_activation)

@@ -38,11 +38,13 @@ pub fn from_str(file: &str, text: &str) -> Result<Model, DeckError> {
     Ok(model)
 }
 
-/// Writes a model as pretty JSON.
+/// Writes a model as pretty JSON, atomically (the previous file or none survives
+/// a failure, never half of one).
 pub fn save(model: &Model, path: impl AsRef<Path>) -> Result<(), DeckError> {
-    let path = path.as_ref();
-    let file = path.display().to_string();
-    std::fs::write(path, to_string(model)).map_err(|source| DeckError::Io { file, source })
+    crate::io::write_atomic(path, to_string(model).as_bytes()).map_err(|e| DeckError::Io {
+        file: e.path.display().to_string(),
+        source: e.source,
+    })
 }
 
 /// The model as pretty JSON.

@@ -2,11 +2,20 @@
 //! target, is synced, and is renamed over the target only once complete. A reader
 //! sees the old file or the new one, never half of one; a failure (or a dropped,
 //! uncommitted [`AtomicFile`]) leaves the old file, or none, and no temporary file.
+//!
+//! A process killed outright (SIGKILL, power loss) cannot remove its temporary
+//! file: one `.armsim-<name>.tmp-<pid>-XXXXXX` may be left beside the target, never
+//! under the target's name. The next run into that folder removes it
+//! ([`remove_stale_temporaries`]): the pid in the name says whether its writer is
+//! still alive, so a concurrent writer's file is left alone.
 
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use tempfile::NamedTempFile;
+
+/// What separates a temporary file's target name from the writer's pid.
+const TEMP_MARK: &str = ".tmp-";
 
 /// A file could not be written; `path` is the target (the temporary file's name
 /// is an implementation detail).
@@ -42,9 +51,10 @@ pub struct AtomicFile {
 }
 
 impl AtomicFile {
-    /// Creates the temporary file `.armsim-<name>.tmp-XXXXXX` in the target's
+    /// Creates the temporary file `.armsim-<name>.tmp-<pid>-XXXXXX` in the target's
     /// folder (the same file system, so the rename is atomic; the name says who left
-    /// it should the process be killed). The folder must exist.
+    /// it should the process be killed, and the pid whether that writer is still
+    /// running). The folder must exist.
     pub fn create(target: impl AsRef<Path>) -> Result<AtomicFile, WriteError> {
         let target = target.as_ref();
         let name = target.file_name().ok_or_else(|| WriteError {
@@ -55,7 +65,11 @@ impl AtomicFile {
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
-        let prefix = format!(".armsim-{}.tmp-", name.to_string_lossy());
+        let prefix = format!(
+            ".armsim-{}{TEMP_MARK}{}-",
+            name.to_string_lossy(),
+            std::process::id()
+        );
         let mut builder = tempfile::Builder::new();
         builder.prefix(&prefix);
         // What `File::create` gives (0o666 less the umask): tempfile's default,
@@ -112,6 +126,71 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<(), WriteErr
     file.write_all(bytes)
         .map_err(WriteError::at(&file.target))?;
     file.commit()
+}
+
+/// The pid of the process that wrote the temporary file `name`, if `name` is one
+/// of ours (`.armsim-<target>.tmp-<pid>-XXXXXX`); `Some(None)` for one of ours
+/// without a pid (written before the pid was part of the name).
+fn temporary_owner(name: &str) -> Option<Option<u32>> {
+    let rest = name.strip_prefix(".armsim-")?;
+    // The last mark: the target's own name may contain `.tmp-` too.
+    let at = rest.rfind(TEMP_MARK)?;
+    let tail = &rest[at + TEMP_MARK.len()..];
+    Some(tail.split_once('-').and_then(|(pid, _)| pid.parse().ok()))
+}
+
+/// Whether process `pid` exists (signal 0 checks without sending anything). Where
+/// that cannot be asked, every writer counts as alive, so nothing is removed.
+fn process_alive(pid: u32) -> bool {
+    #[cfg(unix)]
+    {
+        let Ok(pid) = libc::pid_t::try_from(pid) else {
+            return false;
+        };
+        // SAFETY: kill with signal 0 only checks that `pid` exists and may be
+        // signalled; it has no other effect.
+        if unsafe { libc::kill(pid, 0) } == 0 {
+            return true;
+        }
+        // EPERM: it exists but belongs to someone else.
+        io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
+    }
+}
+
+/// Removes the temporary files of writers that are gone (killed before their
+/// commit) from `folder`; returns how many. A missing folder has none. Temporary
+/// files of running processes, this one included, and every other file are left.
+pub fn remove_stale_temporaries(folder: impl AsRef<Path>) -> Result<usize, WriteError> {
+    let folder = folder.as_ref();
+    let entries = match std::fs::read_dir(folder) {
+        Ok(e) => e,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(WriteError::at(folder)(e)),
+    };
+    let mut removed = 0;
+    for entry in entries {
+        let entry = entry.map_err(WriteError::at(folder))?;
+        let name = entry.file_name();
+        let Some(owner) = temporary_owner(&name.to_string_lossy()) else {
+            continue;
+        };
+        if owner.is_some_and(process_alive) {
+            continue;
+        }
+        let path = entry.path();
+        match std::fs::remove_file(&path) {
+            Ok(()) => removed += 1,
+            // Another process cleaning the same folder got there first.
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+            Err(e) => return Err(WriteError::at(&path)(e)),
+        }
+    }
+    Ok(removed)
 }
 
 #[cfg(test)]
@@ -171,6 +250,52 @@ mod tests {
         let e = write_atomic("/", b"x").unwrap_err();
         assert_eq!(e.source.kind(), io::ErrorKind::InvalidInput);
         assert!(e.to_string().contains("not a file path"), "{e}");
+    }
+
+    #[test]
+    fn temporary_names_give_their_writer() {
+        assert_eq!(
+            temporary_owner(".armsim-summary.json.tmp-4242-aB3xYz"),
+            Some(Some(4242))
+        );
+        // A target whose own name holds the mark: the last one counts.
+        assert_eq!(
+            temporary_owner(".armsim-a.tmp-b.csv.tmp-17-Qw12er"),
+            Some(Some(17))
+        );
+        assert_eq!(temporary_owner(".armsim-old.csv.tmp-Qw12er"), Some(None));
+        assert_eq!(temporary_owner("summary.json"), None);
+        assert_eq!(temporary_owner(".plot.tmp-1-2.png"), None);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn stale_temporaries_go_and_live_writers_and_results_stay() {
+        let d = tempfile::tempdir().unwrap();
+        // A pid that is gone: a child that has been waited for (its pid is free
+        // until the system reuses it, which a test this short does not see).
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        let stale = format!(".armsim-plot.png.tmp-{dead}-AbC123");
+        let legacy = ".armsim-timeseries.csv.tmp-XyZ789";
+        let mine = format!(".armsim-summary.json.tmp-{}-Def456", std::process::id());
+        for name in [stale.as_str(), legacy, mine.as_str(), "summary.json"] {
+            fs::write(d.path().join(name), b"x").unwrap();
+        }
+        // This process's own live file, made the ordinary way.
+        let live = AtomicFile::create(d.path().join("report.md")).unwrap();
+        assert_eq!(remove_stale_temporaries(d.path()).unwrap(), 2);
+        let mut left: Vec<String> = fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(left.len(), 3, "{left:?}");
+        assert!(left.contains(&mine) && left.contains(&"summary.json".to_string()));
+        assert!(left.iter().any(|n| n.starts_with(".armsim-report.md.tmp-")));
+        live.commit().unwrap();
+        assert_eq!(remove_stale_temporaries(d.path().join("none")).unwrap(), 0);
     }
 
     #[cfg(unix)]

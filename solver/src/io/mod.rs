@@ -5,4 +5,4 @@
 pub mod atomic;
 pub mod csv;
 
-pub use atomic::{write_atomic, AtomicFile, WriteError};
+pub use atomic::{remove_stale_temporaries, write_atomic, AtomicFile, WriteError};

@@ -43,6 +43,8 @@ pub fn write_report(
     total_wall_s: f64,
     threads: usize,
 ) -> Result<(), ReportError> {
+    // What a killed matrix left half-written (never under a final name).
+    crate::io::remove_stale_temporaries(out)?;
     let mut md = String::new();
     let _ = writeln!(md, "# armsim: simulations of Table 3\n");
     let _ = writeln!(

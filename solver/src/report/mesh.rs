@@ -397,6 +397,8 @@ impl MeshSeries {
             path: dir.clone(),
             source,
         })?;
+        // What a killed run left half-written (never under a snapshot's name).
+        crate::io::remove_stale_temporaries(&dir)?;
         Ok(MeshSeries {
             dir,
             prefix: prefix.to_string(),

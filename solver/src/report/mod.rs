@@ -10,6 +10,7 @@ pub mod compare;
 pub mod markdown;
 pub mod mesh;
 pub mod plot;
+pub mod read_back;
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -77,6 +78,15 @@ pub fn timeseries_table(r: &RunResult) -> Table {
     if tr.closed_loop.is_none() && !tr.element_moment.is_empty() {
         // The open-loop runs' second measure, as the closed loop's moment is made.
         t.push("elbow_element_moment_nm", tr.element_moment.clone());
+    }
+    if tr.closed_loop.is_none() {
+        // The drive's angle at the instant the reaction moment belongs to (one
+        // step before the row's time): what the moment–angle loop pairs it with,
+        // and what a report made from the files (`read_back`) needs.
+        t.push(
+            "moment_angle_deg",
+            tr.moment_angle.iter().map(|a| a.to_degrees()).collect(),
+        );
     }
     t.push("joint_spring_moment_nm", tr.joint_moment.clone());
     // The closed loop's elbow damper is the third part of the elbow moment.
@@ -222,13 +232,37 @@ pub fn write_run(out: &Path, r: &RunResult) -> Result<PathBuf, ReportError> {
     Ok(dir)
 }
 
-/// Writes the three files of a run into `dir` (created if needed).
+/// The file that seals a run's folder: written last, removed before anything
+/// else of a new run is written there. Where it is, the folder's other files are
+/// the same run's, whole; where it is not, the folder holds no finished result
+/// (what is there is whole, each file being written atomically, but may be of two
+/// runs). `armsim matrix --resume` keeps a run whose seal is there and matches.
+pub const SEAL: &str = "summary.json";
+
+/// Prepares `dir` for a new run's files: creates it, removes the temporary files
+/// that killed runs left in it and in its `mesh/` folder
+/// ([`crate::io::remove_stale_temporaries`]), and breaks the seal of the run that
+/// was there ([`SEAL`]). Called before the first file of the run is written (the
+/// mesh files, written during the run, or else the three files at its end), so a
+/// run killed before its seal leaves a folder that says it is unfinished.
+pub fn begin_run_dir(dir: &Path) -> Result<(), ReportError> {
+    fs::create_dir_all(dir).map_err(io_err(dir))?;
+    crate::io::remove_stale_temporaries(dir)?;
+    crate::io::remove_stale_temporaries(dir.join("mesh"))?;
+    let seal = dir.join(SEAL);
+    match fs::remove_file(&seal) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io_err(&seal)(e)),
+        _ => Ok(()),
+    }
+}
+
+/// Writes the three files of a run into `dir` (created if needed): the seal,
+/// `summary.json`, last, after [`begin_run_dir`].
 pub fn write_run_into(dir: &Path, r: &RunResult) -> Result<(), ReportError> {
-    let dir = dir.to_path_buf();
-    fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+    begin_run_dir(dir)?;
     timeseries_table(r).save_csv(dir.join("timeseries.csv"))?;
     plot::write_png_panels(&dir.join("plot.png"), &main_plot(r))?;
-    write_summary(&dir.join("summary.json"), &r.summary)
+    write_summary(&dir.join(SEAL), &r.summary)
 }
 
 #[cfg(test)]

@@ -108,7 +108,12 @@ fn legend_corner(p: &Plot, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> Series
         .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
 }
 
-fn draw(path: &Path, panels: &[Plot]) -> Result<(), String> {
+/// Width of every plot [px]; the height is 650 for one panel, 400 per panel else.
+const WIDTH: u32 = 1000;
+
+/// Draws the panels into an RGB buffer and encodes it as PNG in memory, so the
+/// file can be written in one atomic piece.
+fn render(panels: &[Plot]) -> Result<Vec<u8>, String> {
     ensure_font()?;
     if panels.is_empty() {
         return Err("nothing to plot (no panels)".into());
@@ -118,13 +123,28 @@ fn draw(path: &Path, panels: &[Plot]) -> Result<(), String> {
     } else {
         400 * panels.len() as u32
     };
-    let root = BitMapBackend::new(path, (1000, height)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    for (area, p) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
-        draw_panel(area, p)?;
+    let mut rgb = vec![0u8; WIDTH as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (WIDTH, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        for (area, p) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
+            draw_panel(area, p)?;
+        }
+        root.present().map_err(|e| e.to_string())?;
     }
-    root.present().map_err(|e| e.to_string())?;
-    Ok(())
+    let mut png_bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut png_bytes, WIDTH, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    // What the image crate's PNG encoder (plotters' file backend) used: adaptive
+    // filtering, default compression; the files stay as small as they were.
+    encoder.set_compression(png::Compression::Default);
+    encoder.set_filter(png::FilterType::Sub);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+    writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+    writer.finish().map_err(|e| e.to_string())?;
+    Ok(png_bytes)
 }
 
 fn draw_panel<DB: DrawingBackend>(
@@ -178,44 +198,20 @@ fn draw_panel<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Draws the plot into `path` atomically: plotters writes a temporary PNG beside
-/// it (same directory, `.png` so the encoder picks PNG), which is renamed over the
-/// target only once complete.
+/// Draws the plot into `path` atomically (`crate::io::atomic`): the PNG is
+/// encoded in memory and written through a temporary file renamed over the
+/// target once complete, so `path` holds the old plot or the new one, whole.
 pub fn write_png(path: &Path, p: &Plot) -> Result<(), ReportError> {
     write_png_panels(path, std::slice::from_ref(p))
 }
 
 /// Like [`write_png`], with the panels stacked top to bottom.
 pub fn write_png_panels(path: &Path, panels: &[Plot]) -> Result<(), ReportError> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let tmp = dir
-        .join(format!(
-            ".plot.tmp-{}-{:?}.png",
-            std::process::id(),
-            std::thread::current().id()
-        ))
-        // ThreadId's Debug form is `ThreadId(N)`: keep the file name plain.
-        .to_string_lossy()
-        .replace(['(', ')'], "");
-    let tmp = Path::new(&tmp);
-    let res = draw(tmp, panels)
-        .map_err(|message| ReportError::Plot {
-            path: path.display().to_string(),
-            message,
-        })
-        .and_then(|()| {
-            std::fs::rename(tmp, path).map_err(|source| ReportError::Io {
-                path: path.display().to_string(),
-                source,
-            })
-        });
-    if res.is_err() {
-        let _ = std::fs::remove_file(tmp);
-    }
-    res
+    let bytes = render(panels).map_err(|message| ReportError::Plot {
+        path: path.display().to_string(),
+        message,
+    })?;
+    Ok(crate::io::write_atomic(path, &bytes)?)
 }
 
 #[cfg(test)]
@@ -241,6 +237,12 @@ mod tests {
         write_png(&path, &p).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
+        // A whole file ends with the IEND chunk: length 0, type, its fixed CRC.
+        assert_eq!(
+            &bytes[bytes.len() - 12..],
+            b"\0\0\0\0IEND\xae\x42\x60\x82",
+            "IEND last"
+        );
         assert!(
             bytes.len() > 5000,
             "a 1000x650 plot with text: {} bytes",

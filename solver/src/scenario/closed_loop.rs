@@ -308,6 +308,9 @@ pub struct ClosedLoopOptions {
     /// Show a bar of the simulated time on stderr (`armsim run`; drawn only when
     /// stderr is a terminal): a deformable run takes minutes.
     pub progress: bool,
+    /// The controller FMU: wait at most this long for any one FMI call
+    /// (`--fmu-timeout`; `cosim::fmi::InstanceOptions::call_timeout`).
+    pub fmu_timeout: Option<std::time::Duration>,
 }
 
 impl Default for ClosedLoopOptions {
@@ -324,6 +327,7 @@ impl Default for ClosedLoopOptions {
             mesh: None,
             profile: false,
             progress: false,
+            fmu_timeout: None,
         }
     }
 }
@@ -349,16 +353,22 @@ fn make_link(
     params: controller::Params,
     stop: f64,
     inputs: LinkInputs,
+    fmu_timeout: Option<std::time::Duration>,
 ) -> Result<Box<dyn ControllerLink>, ScenarioError> {
     match choice {
         ControllerChoice::InProcess => InProcessController::new(params, 0.0, inputs)
             .map(|c| Box::new(c) as Box<dyn ControllerLink>)
             .map_err(|m| ScenarioError::Options(format!("controller parameters: {m}"))),
-        ControllerChoice::Fmu(path) => {
-            crate::cosim::fmu_link::FmuController::new(path, &params, 0.0, stop, inputs)
-                .map(|c| Box::new(c) as Box<dyn ControllerLink>)
-                .map_err(ScenarioError::Controller)
-        }
+        ControllerChoice::Fmu(path) => crate::cosim::fmu_link::FmuController::with_timeout(
+            path,
+            &params,
+            0.0,
+            stop,
+            inputs,
+            fmu_timeout,
+        )
+        .map(|c| Box::new(c) as Box<dyn ControllerLink>)
+        .map_err(ScenarioError::Controller),
     }
 }
 
@@ -396,7 +406,13 @@ pub fn run_with(
         elbow_angle: theta0,
         elbow_angle_reference: reference,
     };
-    let mut link = make_link(&opts.controller, params.clone(), stop, inputs)?;
+    let mut link = make_link(
+        &opts.controller,
+        params.clone(),
+        stop,
+        inputs,
+        opts.fmu_timeout,
+    )?;
     // The FE arm starts with the controller's initial activations, so t = 0 is
     // consistent on both sides.
     let out0 = link

@@ -41,6 +41,13 @@ pub(crate) fn mesh_writer(
     let (Some((dir, every)), Some(d)) = (mesh, &fe.deformable) else {
         return Ok(None);
     };
+    // The mesh files are the first the run writes into its folder (the one above
+    // `mesh/`): from here on that folder no longer holds the previous run whole,
+    // so its seal goes now, not when the three files are written at the end.
+    if let Some(run_dir) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+        crate::report::begin_run_dir(run_dir)
+            .map_err(|e| ScenarioError::Options(format!("mesh files: {e}")))?;
+    }
     PeriodicMeshWriter::new(
         dir,
         *every,

@@ -2,6 +2,11 @@
 //! closed-loop coupling (`CouplingArgs`) and the choice of lower arm (`LowerArmArg`).
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde_json::{json, Value};
+
+use solver::arm::ArmModel;
 
 use solver::scenario::{
     ClosedLoopOptions, ControllerChoice, ElbowJoint, Gains, LowerArm, RunOptions,
@@ -21,9 +26,31 @@ pub(crate) struct CouplingArgs {
     /// Closed loop: macro (communication) step H [s].
     #[arg(long, value_name = "SECONDS", default_value_t = 1e-3)]
     macro_step: f64,
+    /// Closed loop: wait at most SECONDS for any one call of the controller FMU
+    /// (fmi2Instantiate included); a call that does not return stops the run,
+    /// which writes its history so far. Default: no limit.
+    #[arg(long, value_name = "SECONDS")]
+    fmu_timeout: Option<f64>,
+}
+
+/// `--fmu-timeout SECONDS`, checked: a positive, finite number of seconds.
+pub(crate) fn fmu_timeout(seconds: Option<f64>) -> Result<Option<Duration>, String> {
+    seconds
+        .map(|s| {
+            Duration::try_from_secs_f64(s)
+                .ok()
+                .filter(|d| !d.is_zero())
+                .ok_or_else(|| format!("--fmu-timeout {s}: must be a number of seconds > 0"))
+        })
+        .transpose()
 }
 
 impl CouplingArgs {
+    /// The time limit of one FMU call, checked.
+    pub(crate) fn fmu_timeout(&self) -> Result<Option<Duration>, String> {
+        fmu_timeout(self.fmu_timeout)
+    }
+
     /// H, checked.
     pub(crate) fn macro_step(&self) -> Result<f64, String> {
         if self.macro_step.is_finite() && self.macro_step > 0.0 {
@@ -149,6 +176,7 @@ impl RunArgs {
             }
         }
         let gains = self.gains.as_deref().map(parse_gains).transpose()?;
+        let fmu_timeout = self.coupling.fmu_timeout()?;
         Ok(RunOptions {
             dt: self.dt,
             duration_scale: self.duration_scale,
@@ -168,10 +196,38 @@ impl RunArgs {
                 mesh: None,
                 profile: false,
                 progress: false,
+                fmu_timeout,
             },
             lower_arm: self.arm.lower_arm(),
             elbow: self.arm.elbow(),
             ..RunOptions::default()
+        })
+    }
+
+    /// What a run's results depend on besides its id, as its summary records it
+    /// (`run_options`): `armsim matrix --resume` keeps a finished run only if this
+    /// is what it was run with. The arm is recorded by a hash of its data (a
+    /// changed `--arm` file is another arm); `--fmu-timeout`, which changes no
+    /// result, is not recorded, nor is what the FMU file holds (its path is).
+    pub(crate) fn record(&self, arm: &ArmModel) -> Value {
+        let (lower_arm, elbow) = (self.arm.lower_arm, self.arm.elbow);
+        json!({
+            "armsim_version": env!("CARGO_PKG_VERSION"),
+            "arm_fnv1a64": arm_hash(arm),
+            "dt_s": self.dt,
+            "duration_scale": self.duration_scale,
+            "controller": if self.in_process {
+                json!("in-process")
+            } else {
+                json!({ "fmu": self.coupling.fmu.display().to_string() })
+            },
+            "macro_step_s": self.coupling.macro_step,
+            "gains": self.gains,
+            "stop_s": self.stop,
+            "lower_arm": lower_arm.map(|a| format!("{a:?}").to_lowercase()),
+            "elbow": elbow.map(|e| format!("{e:?}").to_lowercase()),
+            "mesh_every_s": self.mesh_every,
+            "elbow_damping_nms_per_rad": self.elbow_damping,
         })
     }
 
@@ -184,6 +240,18 @@ impl RunArgs {
         }
         Ok(opts)
     }
+}
+
+/// FNV-1a (64 bit) of the arm's data as JSON, in hex: a fingerprint that tells two
+/// arms apart (not a cryptographic hash; nothing here is adversarial).
+fn arm_hash(arm: &ArmModel) -> String {
+    let text = serde_json::to_string(arm.data()).unwrap_or_default();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
 }
 
 /// `--gains kp,ki,kd`.

@@ -41,6 +41,7 @@ pub(crate) fn cmd_bench(arm: &ArmModel, args: &BenchArgs) -> Result<(), String> 
         }
     }
     let macro_step = args.coupling.macro_step()?;
+    let fmu_timeout = args.coupling.fmu_timeout()?;
     let id = args.id.or(args.sim).unwrap_or(32);
     let scenario = ClosedLoopScenario::table3(id).map_err(|e| e.to_string())?;
     let (lower_arm, elbow) = (args.arm.lower_arm(), args.arm.elbow());
@@ -62,6 +63,7 @@ pub(crate) fn cmd_bench(arm: &ArmModel, args: &BenchArgs) -> Result<(), String> 
         lower_arm,
         elbow,
         profile,
+        fmu_timeout,
         ..ClosedLoopOptions::default()
     };
     let run =

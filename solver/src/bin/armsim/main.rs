@@ -85,6 +85,11 @@ enum Command {
         /// Do not show a progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Continue an interrupted matrix: keep every simulation whose finished
+        /// result is in <out>/sim<id>/ (its summary.json, written last, complete
+        /// and with the same options) and run only the others.
+        #[arg(long)]
+        resume: bool,
         #[command(flatten)]
         common: RunArgs,
     },
@@ -126,18 +131,32 @@ fn main() -> ExitCode {
                 sims,
                 jobs,
                 quiet,
+                resume,
                 common,
-            } => cmd_matrix(&arm, sims, *jobs, *quiet, common),
+            } => cmd_matrix(&arm, sims, *jobs, *quiet, *resume, common),
             Command::Oscillate(args) => cmd_oscillate(&arm, args),
             Command::Simulate(_) | Command::Compare(_) => unreachable!("handled above"),
         }),
     };
-    match result {
+    let code = match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(msg) => {
             // One line: the messages of solver::arm and solver::fe have none inside.
             eprintln!("armsim: {}", msg.replace('\n', " "));
             ExitCode::FAILURE
         }
+    };
+    if solver::cosim::fmi::any_call_abandoned() {
+        // A thread is still inside an FMU that did not return (--fmu-timeout).
+        // Everything there is to write is written; end now, without the exit
+        // handlers, which may wait for that thread (an embedded interpreter's
+        // finalizer, a library destructor).
+        use std::io::Write;
+        let _ = std::io::stdout().flush();
+        let _ = std::io::stderr().flush();
+        let raw = if code == ExitCode::SUCCESS { 0 } else { 1 };
+        // SAFETY: _exit ends the process at once; nothing runs after it.
+        unsafe { libc::_exit(raw) };
     }
+    code
 }

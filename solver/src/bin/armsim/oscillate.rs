@@ -7,6 +7,7 @@ use std::time::Instant;
 use serde_json::json;
 
 use solver::arm::ArmModel;
+use solver::io::{remove_stale_temporaries, write_atomic};
 use solver::scenario::{self, LowerArm};
 
 use crate::args::LowerArmArg;
@@ -86,6 +87,7 @@ pub(crate) fn cmd_oscillate(arm: &ArmModel, args: &OscillateArgs) -> Result<(), 
         None => vec![LowerArm::Rigid, LowerArm::Deformable],
     };
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    remove_stale_temporaries(&args.out).map_err(|e| e.to_string())?;
     let json_path = args.out.join("oscillation.json");
     let csv_path = args.out.join("oscillation_traces.csv");
     let mut csv = String::from(
@@ -148,9 +150,9 @@ pub(crate) fn cmd_oscillate(arm: &ArmModel, args: &OscillateArgs) -> Result<(), 
             // is finished.
             let doc = oscillation_json(arm, args, &runs, name);
             let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
-            std::fs::write(&json_path, text + "\n")
-                .map_err(|e| format!("{}: {e}", json_path.display()))?;
-            std::fs::write(&csv_path, &csv).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+            // Atomically, so a run killed while writing leaves the previous pair.
+            write_atomic(&json_path, (text + "\n").as_bytes()).map_err(|e| e.to_string())?;
+            write_atomic(&csv_path, csv.as_bytes()).map_err(|e| e.to_string())?;
         }
     }
     println!("| lower arm | f (Hz) | k_dyn (N m/rad) | c (N m s/rad) | k, I = I_rigid (N m/rad) | R² | wall (s) |");

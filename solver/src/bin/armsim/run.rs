@@ -55,7 +55,7 @@ fn headline(r: &RunResult) -> String {
 }
 
 pub(crate) fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), String> {
-    let (r, dir) = match id.parse::<u32>() {
+    let (mut r, dir) = match id.parse::<u32>() {
         Ok(id) => {
             check_runnable(id)?;
             let dir = args.out.join(format!("sim{id}"));
@@ -90,6 +90,7 @@ pub(crate) fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), St
             ))
         }
     };
+    r.summary.insert("run_options".into(), args.record(arm));
     report::write_run_into(&dir, &r).map_err(|e| e.to_string())?;
     let name = match r.summary.get("id") {
         Some(serde_json::Value::Null) => format!("scenario ({})", r.load_case),

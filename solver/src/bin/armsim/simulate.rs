@@ -28,10 +28,16 @@ pub(crate) struct SimulateArgs {
     /// Switch the FMU's debug logging on and print its messages to stderr.
     #[arg(long)]
     log: bool,
+    /// Wait at most SECONDS for any one FMI call (fmi2Instantiate included); a
+    /// call that does not return stops the run with no output file. Default: no
+    /// limit.
+    #[arg(long, value_name = "SECONDS")]
+    fmu_timeout: Option<f64>,
 }
 
 pub(crate) fn cmd_simulate(args: &SimulateArgs) -> Result<(), String> {
     use solver::cosim::{fmi, simulate};
+    let call_timeout = crate::args::fmu_timeout(args.fmu_timeout)?;
     let input = args
         .input
         .as_deref()
@@ -46,6 +52,7 @@ pub(crate) fn cmd_simulate(args: &SimulateArgs) -> Result<(), String> {
         input,
         set: args.set.clone(),
         log: args.log,
+        call_timeout,
     };
     let s = simulate::simulate_to_file(&fmu, &options, &args.out).map_err(|e| e.to_string())?;
     eprintln!(

@@ -108,6 +108,19 @@ pub enum FmiError {
         /// Everything the FMU logged during this call.
         messages: Vec<LogMessage>,
     },
+    /// A call did not return within the time limit (`InstanceOptions::call_timeout`)
+    /// and was abandoned: its thread is left inside the FMU (`watchdog.rs`).
+    #[error(
+        "{function} of instance {instance:?} did not return within {seconds} s (the time limit of an FMU call); \
+         the call is abandoned, its thread left inside the FMU{}",
+        format_messages(messages)
+    )]
+    TimedOut {
+        function: &'static str,
+        instance: String,
+        seconds: f64,
+        messages: Vec<LogMessage>,
+    },
     /// The instance cannot take this call any more (after fmi2Fatal, or freed).
     #[error("{function} of instance {instance:?}: not called, the instance is {state}")]
     InstanceUnusable {

@@ -68,7 +68,9 @@ unsafe fn symbol<T: Copy>(
 /// table, then the library (dlclose), then the unpacked folder.
 pub(crate) struct Loaded {
     pub(crate) api: Api,
-    _library: Library,
+    /// `None` only for the fake FMU of the unit tests (`fake.rs`), whose
+    /// functions are Rust's.
+    _library: Option<Library>,
     pub(crate) model_description: ModelDescription,
     pub(crate) fmu_path: PathBuf,
     /// `file://` URI of the `resources` folder, for fmi2Instantiate.
@@ -123,12 +125,29 @@ impl Loaded {
         let resource_uri = file_uri(&dir.path().join("resources"));
         Ok(Loaded {
             api,
-            _library: library,
+            _library: Some(library),
             model_description,
             fmu_path: fmu_path.to_path_buf(),
             resource_uri,
             dir,
         })
+    }
+}
+
+#[cfg(test)]
+impl Loaded {
+    /// A loaded FMU whose functions are `api` (Rust functions) and whose model
+    /// description is `model_description`: no library, an empty folder.
+    pub(crate) fn fake(api: Api, model_description: ModelDescription) -> Loaded {
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        Loaded {
+            api,
+            _library: None,
+            model_description,
+            fmu_path: PathBuf::from("fake.fmu"),
+            resource_uri: file_uri(&dir.path().join("resources")),
+            dir,
+        }
     }
 }
 

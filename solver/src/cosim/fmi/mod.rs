@@ -21,6 +21,11 @@
 //! 4. When the last `Fmu` / `Instance` referring to the library is gone, the
 //!    library is closed and then the temporary folder removed.
 //!
+//! With `InstanceOptions::call_timeout` every call of an instance runs on a worker
+//! thread of its own and is awaited at most that long; one that does not return
+//! is abandoned ([`FmiError::TimedOut`], `watchdog.rs`), and the instance's memory
+//! is leaked as after fmi2Fatal.
+//!
 //! Every FMI call that returns fmi2Discard, fmi2Error, fmi2Fatal or fmi2Pending
 //! becomes [`FmiError::Status`] carrying the function name, the status and every
 //! message the FMU logged during that call; fmi2Warning is a success (its message
@@ -47,10 +52,13 @@
 
 mod archive;
 mod error;
+#[cfg(test)]
+mod fake;
 mod instance;
 mod library;
 mod logger;
 mod model_description;
+mod watchdog;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -60,6 +68,7 @@ pub use instance::{Instance, InstanceOptions};
 pub use model_description::{
     CoSimulation, DefaultExperiment, ModelDescription, ScalarVariable, Variability,
 };
+pub use watchdog::any_call_abandoned;
 
 /// The FMI value reference of a variable.
 pub type ValueReference = u32;

@@ -13,6 +13,23 @@ pub enum SimulateError {
     /// Loading or calling the FMU failed.
     #[error(transparent)]
     Fmi(#[from] FmiError),
+    /// An FMI call failed (a status other than fmi2OK or fmi2Warning, a call that
+    /// timed out): the FMU and the communication point it was made at.
+    #[error("{}: at t = {time} s: {source}", fmu.display())]
+    Call {
+        fmu: PathBuf,
+        time: f64,
+        #[source]
+        source: FmiError,
+    },
+    /// A Real output read after a step (or at the start) is NaN or infinite.
+    #[error("{}: at t = {time} s: output {name:?} is {value} (read by fmi2GetReal); a result must be a finite number", fmu.display())]
+    NonFinite {
+        fmu: PathBuf,
+        time: f64,
+        name: String,
+        value: f64,
+    },
     /// The input CSV file cannot be read.
     #[error("{}: cannot read the input file: {source}", path.display())]
     InputUnreadable {

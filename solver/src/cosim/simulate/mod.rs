@@ -72,6 +72,8 @@ pub struct SimulateOptions {
     pub set: Vec<String>,
     /// Switch the FMU's debug logging on and print its messages to stderr.
     pub log: bool,
+    /// Wait at most this long for any one FMI call (`InstanceOptions::call_timeout`).
+    pub call_timeout: Option<std::time::Duration>,
 }
 
 /// What a run did.
@@ -135,31 +137,55 @@ pub fn simulate_to_writer(
         .map(|t| BoundInputs::bind(t, md))
         .transpose()?;
     let mut recorder = Recorder::new(md);
+    // Every failing FMI call is reported with the FMU and the time it was made at.
+    let at = |time: f64| {
+        move |source| SimulateError::Call {
+            fmu: fmu.path().to_path_buf(),
+            time,
+            source,
+        }
+    };
+    // A Real output that is not a finite number stops the run: such a value is a
+    // fault of the FMU, and whatever reads the CSV would take it for data.
+    let finite = |recorder: &Recorder, time: f64| match recorder.non_finite() {
+        None => Ok(()),
+        Some((name, value)) => Err(SimulateError::NonFinite {
+            fmu: fmu.path().to_path_buf(),
+            time,
+            name: name.to_string(),
+            value,
+        }),
+    };
     let write_err = |source: io::Error| SimulateError::Output {
         path: out_name.to_path_buf(),
         source,
     };
 
-    let mut inst = fmu.instantiate(
-        &md.model_name,
-        &InstanceOptions {
-            logging_on: options.log,
-            visible: false,
-            echo_log: options.log,
-        },
-    )?;
-    inst.setup_experiment(start, Some(stop), experiment.tolerance)?;
+    let mut inst = fmu
+        .instantiate(
+            &md.model_name,
+            &InstanceOptions {
+                logging_on: options.log,
+                visible: false,
+                echo_log: options.log,
+                call_timeout: options.call_timeout,
+            },
+        )
+        .map_err(at(start))?;
+    inst.setup_experiment(start, Some(stop), experiment.tolerance)
+        .map_err(at(start))?;
     for a in &assignments {
-        a.apply(&mut inst)?;
+        a.apply(&mut inst).map_err(at(start))?;
     }
-    inst.enter_initialization_mode()?;
+    inst.enter_initialization_mode().map_err(at(start))?;
     if let Some(inputs) = &inputs {
-        inputs.apply(&mut inst, start, false)?;
+        inputs.apply(&mut inst, start, false).map_err(at(start))?;
     }
-    inst.exit_initialization_mode()?;
+    inst.exit_initialization_mode().map_err(at(start))?;
 
     let mut csv = CsvWriter::new(out, &recorder.header()).map_err(write_err)?;
-    recorder.sample(&mut inst)?;
+    recorder.sample(&mut inst).map_err(at(start))?;
+    finite(&recorder, start)?;
     recorder.write_row(&mut csv, start).map_err(write_err)?;
     let mut rows = 1;
     let mut steps = 0;
@@ -173,17 +199,18 @@ pub fn simulate_to_writer(
             break;
         };
         if let Some(inputs) = &inputs {
-            inputs.apply(&mut inst, time, true)?;
+            inputs.apply(&mut inst, time, true).map_err(at(time))?;
         }
-        inst.do_step(time, next - time, true)?;
+        inst.do_step(time, next - time, true).map_err(at(time))?;
         steps += 1;
         time = next;
         schedule.arrived_at(time);
-        recorder.sample(&mut inst)?;
+        recorder.sample(&mut inst).map_err(at(time))?;
+        finite(&recorder, time)?;
         recorder.write_row(&mut csv, time).map_err(write_err)?;
         rows += 1;
     }
-    inst.terminate()?;
+    inst.terminate().map_err(at(time))?;
     csv.finish().map_err(write_err)?;
     let warnings = inst
         .messages()
@@ -211,6 +238,9 @@ pub fn simulate_to_file(
     options: &SimulateOptions,
     out: &Path,
 ) -> Result<Summary, SimulateError> {
+    // What a killed run left beside `out` (never under its name).
+    let folder = out.parent().filter(|p| !p.as_os_str().is_empty());
+    crate::io::remove_stale_temporaries(folder.unwrap_or(Path::new(".")))?;
     let mut file = AtomicFile::create(out)?;
     let summary = simulate_to_writer(fmu, options, &mut file, out)?;
     file.commit()?;

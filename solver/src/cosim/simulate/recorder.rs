@@ -86,6 +86,19 @@ impl Recorder {
         Ok(())
     }
 
+    /// The first Real output of the last sample that is not a finite number.
+    pub(super) fn non_finite(&self) -> Option<(&str, f64)> {
+        self.layout
+            .iter()
+            .zip(&self.names)
+            .find_map(|(&(ty, i), name)| match ty {
+                VariableType::Real if !self.real.1[i].is_finite() => {
+                    Some((name.as_str(), self.real.1[i]))
+                }
+                _ => None,
+            })
+    }
+
     /// Writes the last sample as one row at `time` (Booleans as 1 and 0).
     pub(super) fn write_row<W: Write>(&self, csv: &mut CsvWriter<W>, time: f64) -> io::Result<()> {
         let outputs = self.layout.iter().map(|&(ty, i)| match ty {
