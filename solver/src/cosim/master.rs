@@ -381,3 +381,87 @@ fn record(
     tr.energy_drift_max = tr.energy_drift_max.max(energies.drift);
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions};
+    use crate::arm::ArmModel;
+
+    /// A controller with constant outputs whose step number `fail_at` fails with
+    /// `message`, as the FMU link reports an FMI status (here fmi2Pending, which no
+    /// pythonfmu slave can return).
+    struct Failing {
+        steps: usize,
+        fail_at: usize,
+        message: &'static str,
+    }
+
+    impl ControllerLink for Failing {
+        fn describe(&self) -> String {
+            "fmu fake.fmu".into()
+        }
+        fn outputs(&mut self) -> Result<LinkOutputs, String> {
+            Ok(LinkOutputs {
+                flexor_activation: 0.03,
+                extensor_activation: 0.05,
+                moment_demand: 0.0,
+                flexor_excitation: 0.03,
+                extensor_excitation: 0.05,
+            })
+        }
+        fn do_step(&mut self, _time: f64, _h: f64, _inputs: LinkInputs) -> Result<(), String> {
+            self.steps += 1;
+            if self.steps == self.fail_at + 1 {
+                return Err(self.message.into());
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_controller_failing_mid_run_ends_it_with_the_history_so_far() {
+        let arm = ArmModel::bundled().unwrap();
+        let fe = fe_model::build(
+            &arm,
+            &FeArmOptions {
+                drive: ElbowDrive::Free {
+                    initial_angle: arm.theta0(),
+                },
+                flexor_activation: 0.03,
+                extensor_activation: 0.05,
+                ..FeArmOptions::default()
+            },
+        )
+        .unwrap();
+        let message = "fmi2DoStep of instance \"armsim-controller\" returned fmi2Pending";
+        let mut link = Failing {
+            steps: 0,
+            fail_at: 20,
+            message,
+        };
+        let opts = MasterOptions {
+            macro_step: 1e-3,
+            stop: 0.05,
+            reference: arm.theta0(),
+            profile: false,
+        };
+        let tr = run(&fe, &mut link, &opts).expect("a failure mid-run is not an error");
+        // Steps 0..19 went through; step 20, from t = 20 ms, failed: the samples
+        // are t = 0 and the ends of the 20 steps, the last at 20 ms.
+        let stopped = tr.stopped.as_ref().expect("stopped");
+        assert_eq!(tr.macro_steps, 20);
+        assert_eq!(tr.time.len(), 21);
+        assert!((tr.time[20] - 0.020).abs() < 1e-12 && (stopped.time - 0.020).abs() < 1e-12);
+        assert_eq!(
+            stopped.message,
+            format!(
+                "controller (fmu fake.fmu) at t = {} s: {message}",
+                20.0 * 1e-3
+            )
+        );
+        // Every column has one value per sample: the history is whole.
+        assert!(tr.muscle_force.iter().all(|f| f.len() == 21));
+        assert_eq!(tr.flexor_activation.len(), 21);
+    }
+}
