@@ -187,7 +187,9 @@ pub struct ClosedLoopTrace {
     pub fe_profile: Option<StepProfile>,
     /// Why the run stopped before `MasterOptions::stop`, if it did: the FE model
     /// failed while advancing (an inverted element, a non-finite state, the energy
-    /// balance). The history above runs up to the last macro step it completed.
+    /// balance), or the controller failed after the start (an FMI status other
+    /// than fmi2OK or fmi2Warning, a call over the time limit, a non-finite
+    /// output). The history above runs up to the last macro step it completed.
     pub stopped: Option<Stopped>,
     /// The contact elbow's samples (out-of-plane motion, contacts, ligaments),
     /// when the arm has one.
@@ -198,12 +200,14 @@ pub struct ClosedLoopTrace {
     pub energy_drift_max: f64,
 }
 
-/// An FE failure that ended a run early ([`ClosedLoopTrace::stopped`]).
+/// A failure that ended a run early ([`ClosedLoopTrace::stopped`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stopped {
-    /// When it was detected [s] (the FE model's time).
+    /// When it was detected [s] (the FE model's time; for the controller, the
+    /// time of the failing call).
     pub time: f64,
-    /// The engine's message (it names the element, its part and the quantity).
+    /// The engine's message (it names the element, its part and the quantity), or
+    /// the controller's (it names the FMU, the function and the status).
     pub message: String,
 }
 
@@ -211,9 +215,10 @@ pub struct Stopped {
 /// if the stop time is not a multiple of H). The FE model must have been built
 /// with the controller's initial activations (so t = 0 is consistent), and the
 /// controller must be initialized at t = 0. If the FE model fails while advancing
-/// (an inverted element, a non-finite state), the run ends there and returns the
-/// history so far with [`ClosedLoopTrace::stopped`] set; set-up, coupling and
-/// controller failures are errors.
+/// (an inverted element, a non-finite state) or the controller fails after t = 0
+/// (its step or its outputs), the run ends there and returns the history so far
+/// with [`ClosedLoopTrace::stopped`] set; set-up and coupling failures, and the
+/// controller's at t = 0, are errors.
 pub fn run(
     fe: &FeArm,
     link: &mut dyn ControllerLink,
@@ -287,9 +292,31 @@ pub fn run_observed(
             elbow_angle_reference: opts.reference,
         };
         let c0 = Instant::now();
-        link.do_step(t, t_next - t, inputs).map_err(ctl_err(t))?;
-        out = link.outputs().map_err(ctl_err(t_next))?;
+        let stepped = link
+            .do_step(t, t_next - t, inputs)
+            .map_err(|m| (t, m))
+            .and_then(|()| link.outputs().map_err(|m| (t_next, m)));
         tr.controller_time_s += c0.elapsed().as_secs_f64();
+        out = match stepped {
+            Ok(o) => o,
+            Err((at, message)) => {
+                // The controller failed mid-run (a status other than fmi2OK, a call
+                // over the time limit, an output that is not a number): the FE
+                // state and the history up to t are sound, so keep them (the
+                // caller writes them, marked incomplete) and say who failed, where.
+                tr.stopped = Some(Stopped {
+                    time: at,
+                    message: MasterError::Controller {
+                        link: link_name.clone(),
+                        time: at,
+                        message,
+                    }
+                    .to_string(),
+                });
+                tr.macro_steps = k;
+                break;
+            }
+        };
         sim.set_group_activation(FLEXOR_MATERIAL, out.flexor_activation)
             .map_err(fe_err(t))?;
         sim.set_group_activation(EXTENSOR_MATERIAL, out.extensor_activation)
@@ -353,4 +380,88 @@ fn record(
     tr.energy_balance_error_max = tr.energy_balance_error_max.max(energies.balance_error);
     tr.energy_drift_max = tr.energy_drift_max.max(energies.drift);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions};
+    use crate::arm::ArmModel;
+
+    /// A controller with constant outputs whose step number `fail_at` fails with
+    /// `message`, as the FMU link reports an FMI status (here fmi2Pending, which no
+    /// pythonfmu slave can return).
+    struct Failing {
+        steps: usize,
+        fail_at: usize,
+        message: &'static str,
+    }
+
+    impl ControllerLink for Failing {
+        fn describe(&self) -> String {
+            "fmu fake.fmu".into()
+        }
+        fn outputs(&mut self) -> Result<LinkOutputs, String> {
+            Ok(LinkOutputs {
+                flexor_activation: 0.03,
+                extensor_activation: 0.05,
+                moment_demand: 0.0,
+                flexor_excitation: 0.03,
+                extensor_excitation: 0.05,
+            })
+        }
+        fn do_step(&mut self, _time: f64, _h: f64, _inputs: LinkInputs) -> Result<(), String> {
+            self.steps += 1;
+            if self.steps == self.fail_at + 1 {
+                return Err(self.message.into());
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_controller_failing_mid_run_ends_it_with_the_history_so_far() {
+        let arm = ArmModel::bundled().unwrap();
+        let fe = fe_model::build(
+            &arm,
+            &FeArmOptions {
+                drive: ElbowDrive::Free {
+                    initial_angle: arm.theta0(),
+                },
+                flexor_activation: 0.03,
+                extensor_activation: 0.05,
+                ..FeArmOptions::default()
+            },
+        )
+        .unwrap();
+        let message = "fmi2DoStep of instance \"armsim-controller\" returned fmi2Pending";
+        let mut link = Failing {
+            steps: 0,
+            fail_at: 20,
+            message,
+        };
+        let opts = MasterOptions {
+            macro_step: 1e-3,
+            stop: 0.05,
+            reference: arm.theta0(),
+            profile: false,
+        };
+        let tr = run(&fe, &mut link, &opts).expect("a failure mid-run is not an error");
+        // Steps 0..19 went through; step 20, from t = 20 ms, failed: the samples
+        // are t = 0 and the ends of the 20 steps, the last at 20 ms.
+        let stopped = tr.stopped.as_ref().expect("stopped");
+        assert_eq!(tr.macro_steps, 20);
+        assert_eq!(tr.time.len(), 21);
+        assert!((tr.time[20] - 0.020).abs() < 1e-12 && (stopped.time - 0.020).abs() < 1e-12);
+        assert_eq!(
+            stopped.message,
+            format!(
+                "controller (fmu fake.fmu) at t = {} s: {message}",
+                20.0 * 1e-3
+            )
+        );
+        // Every column has one value per sample: the history is whole.
+        assert!(tr.muscle_force.iter().all(|f| f.len() == 21));
+        assert_eq!(tr.flexor_activation.len(), 21);
+    }
 }
