@@ -19,13 +19,10 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::{Matrix3, Vector3};
-use solver::fe::curve::Curve;
 use solver::fe::elements::hex8::{Hex8, HourglassControl, NATURAL_COORDINATES};
 use solver::fe::materials::{NeoHookean, OgdenProny, OgdenPronyStep};
-use solver::fe::mesh;
-use solver::fe::model::{Control, Element, Load, Material, Model, Motion, Node, RigidBody};
 use solver::fe::Simulation;
-use std::collections::BTreeMap;
+use solver::fe::{cantilever, mesh};
 use std::time::Duration;
 
 fn bone() -> NeoHookean {
@@ -145,51 +142,10 @@ fn element_loop(c: &mut Criterion) {
 }
 
 fn engine_step(c: &mut Criterion) {
-    let (nodes, elements, div) = block_10k();
-    let m = bone();
-    let mut materials = BTreeMap::new();
-    materials.insert(
-        "bone".to_string(),
-        Material::NeoHookean {
-            density: m.density,
-            young: m.young,
-            poisson: m.poisson,
-            hourglass: None,
-        },
-    );
-    let fixed: Vec<usize> = (0..nodes.len()).filter(|&i| nodes[i].x == 0.0).collect();
-    let tip = mesh::node_index(div, div[0], div[1] / 2, div[2] / 2);
-    let model = Model {
-        title: "bench: 10 000 hex8".into(),
-        nodes: nodes.iter().map(|p| Node::at(p.x, p.y, p.z)).collect(),
-        materials,
-        elements: elements
-            .iter()
-            .map(|e| Element::Hex8 {
-                nodes: *e,
-                material: "bone".into(),
-                part: None,
-            })
-            .collect(),
-        rigid_bodies: vec![RigidBody {
-            name: "clamp".into(),
-            nodes: fixed,
-            motion: Motion::Fixed,
-            ..RigidBody::default()
-        }],
-        loads: vec![Load::NodeForce {
-            node: tip,
-            force: Vector3::new(0.0, -100.0, 0.0),
-            curve: Some(Curve::Constant { value: 1.0 }),
-        }],
-        // No energy-balance abort: its relative error is noise in the first steps.
-        control: Control {
-            end_time: 1.0,
-            energy_error_threshold: None,
-            ..Control::default()
-        },
-        ..Model::default()
-    };
+    // The block of `element_loop_10k` as a model (`fe::cantilever`, what `armsim
+    // bench --solid` times too).
+    let model = cantilever::cantilever([25, 20, 20]);
+    let elements = &model.elements;
     let mut sim = Simulation::new(&model).expect("valid model");
     let mut group = c.benchmark_group("solid");
     group

@@ -1,6 +1,7 @@
 //! The explicit FE engine (docs/model.md §6): see docs/fe-engine.md.
 
 mod assembly;
+pub mod cantilever;
 pub mod contact;
 pub mod curve;
 pub mod deck;

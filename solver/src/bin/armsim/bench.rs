@@ -5,6 +5,7 @@ use solver::arm::ArmModel;
 use solver::scenario::{self, ClosedLoopOptions, ClosedLoopScenario, ControllerChoice};
 
 use crate::args::{ArmChoiceArgs, CouplingArgs};
+use crate::bench_solid::{cmd_bench_solid, SolidBenchArgs};
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct BenchArgs {
@@ -28,10 +29,15 @@ pub(crate) struct BenchArgs {
     in_process: bool,
     #[command(flatten)]
     coupling: CouplingArgs,
+    #[command(flatten)]
+    solid: SolidBenchArgs,
 }
 
-/// `armsim bench`: a markdown table on stdout.
+/// `armsim bench`: a markdown table on stdout (`--solid`: one JSON line).
 pub(crate) fn cmd_bench(arm: &ArmModel, args: &BenchArgs) -> Result<(), String> {
+    if args.solid.solid {
+        return cmd_bench_solid(&args.solid);
+    }
     if args.repeat == 0 {
         return Err("--repeat 0: must be at least 1".into());
     }

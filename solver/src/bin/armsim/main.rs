@@ -7,6 +7,7 @@
 
 mod args;
 mod bench;
+mod bench_solid;
 mod compare;
 mod matrix;
 mod model;
