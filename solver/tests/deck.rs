@@ -12,15 +12,22 @@ fn deck_path(name: &str) -> String {
 #[test]
 fn missing_node_names_the_path() {
     let err = deck::load(deck_path("bad_reference.json")).unwrap_err();
+    // The file first, then the value's path in it.
     assert_eq!(
         err.to_string(),
-        "elements[1].nodes[1]: node 9999 does not exist (the deck has 2 nodes)"
+        format!(
+            "{}: elements[1].nodes[1]: node 9999 does not exist (the deck has 2 nodes)",
+            deck_path("bad_reference.json")
+        )
     );
     // The simulation constructor reports the same, typed.
-    assert!(matches!(
-        Simulation::from_deck(deck_path("bad_reference.json")),
-        Err(SimError::Deck(DeckError::Invalid { .. }))
-    ));
+    match Simulation::from_deck(deck_path("bad_reference.json")) {
+        Err(SimError::Deck(e @ DeckError::InFile { .. })) => {
+            assert_eq!(e.to_string(), err.to_string());
+            assert_eq!(e.invalid_value().map(|v| v.0), Some("elements[1].nodes[1]"));
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 #[test]
@@ -28,7 +35,10 @@ fn material_out_of_range_names_the_field() {
     let err = deck::load(deck_path("bad_poisson.json")).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "materials.bone.poisson: 0.7 is outside (−1, 0.5)"
+        format!(
+            "{}: materials.bone.poisson: 0.7 is outside (−1, 0.5)",
+            deck_path("bad_poisson.json")
+        )
     );
 }
 
@@ -87,7 +97,11 @@ fn semantic_errors_name_their_paths() {
         ),
     ];
     for (text, message) in cases {
-        assert_eq!(deck::from_str("t", text).unwrap_err().to_string(), message);
+        // The deck's name ("t") first, then the value's path.
+        assert_eq!(
+            deck::from_str("t", text).unwrap_err().to_string(),
+            format!("t: {message}")
+        );
     }
     // A free node that an element acts on but has no mass: caught when building.
     let massless = r#"{"nodes": [{"position": [0,0,0], "mass": 1}, {"position": [1,0,0]}],

@@ -240,7 +240,13 @@ impl Check<'_> {
 impl ArmData {
     /// Parses and validates; `origin` names the source in errors (a path or "<bundled>").
     pub fn from_json(text: &str, origin: &str) -> Result<ArmData, ArmError> {
-        let data: ArmData = serde_json::from_str(text).map_err(|e| ArmError::Parse {
+        ArmData::from_json_bytes(text.as_bytes(), origin)
+    }
+
+    /// [`ArmData::from_json`] on bytes (a file as read: not necessarily UTF-8); a
+    /// parse error names the failing field's path (`muscles[3].l_opt_m: ...`).
+    pub fn from_json_bytes(bytes: &[u8], origin: &str) -> Result<ArmData, ArmError> {
+        let data: ArmData = crate::io::json::from_slice(bytes).map_err(|e| ArmError::Parse {
             origin: origin.to_string(),
             message: e.to_string(),
         })?;
@@ -251,11 +257,11 @@ impl ArmData {
     /// Reads, parses and validates a file.
     pub fn load(path: &Path) -> Result<ArmData, ArmError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ArmError::Io {
+        let bytes = crate::io::json::read_bytes(path).map_err(|message| ArmError::Io {
             origin: origin.clone(),
-            source,
+            source: std::io::Error::other(message),
         })?;
-        ArmData::from_json(&text, &origin)
+        ArmData::from_json_bytes(&bytes, &origin)
     }
 
     /// Range and consistency checks; the error names the field, e.g.

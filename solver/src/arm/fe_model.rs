@@ -111,6 +111,10 @@ pub struct FeArmOptions {
     /// the model limits the step (every element's end points are fixed or driven), so
     /// this sets it.
     pub dt_max: f64,
+    /// Force every explicit step to this length [s], stable or not
+    /// (`control.dt_override`): for showing what a step above the stable one does
+    /// (`armsim run --force-dt`). None: the stable step, bounded by `dt_max`.
+    pub dt_force: Option<f64>,
     /// Muscle element mass [kg] (split to origin and insertion; both are slaved to
     /// rigid bodies here, so it only adds to the lower arm's mass when > 0).
     pub muscle_mass: f64,
@@ -203,6 +207,7 @@ impl Default for FeArmOptions {
             extensor_activation: 0.005,
             gravity: false,
             dt_max: 1e-4,
+            dt_force: None,
             muscle_mass: 0.0,
             energy_error_threshold: Control::default().energy_error_threshold,
             elbow_damping: 0.0,
@@ -375,6 +380,14 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
             field: "dt_max",
             message: format!("{} must be > 0", opts.dt_max),
         });
+    }
+    if let Some(dt) = opts.dt_force {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(FeArmError::Option {
+                field: "dt_force",
+                message: format!("{dt} must be > 0"),
+            });
+        }
     }
     if !(opts.elbow_damping.is_finite() && opts.elbow_damping >= 0.0) {
         return Err(FeArmError::Option {
@@ -848,6 +861,7 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
         contacts,
         control: Control {
             dt_max: Some(opts.dt_max),
+            dt_override: opts.dt_force,
             energy_error_threshold: opts.energy_error_threshold,
             ..Control::default()
         },

@@ -112,6 +112,11 @@ impl ArmModel {
         ArmData::from_json(text, origin).map(ArmModel::wrap)
     }
 
+    /// Parses and validates a file's bytes; `origin` names it in errors.
+    pub fn from_json_bytes(bytes: &[u8], origin: &str) -> Result<ArmModel, ArmError> {
+        ArmData::from_json_bytes(bytes, origin).map(ArmModel::wrap)
+    }
+
     /// Loads and validates a file.
     pub fn load(path: impl AsRef<Path>) -> Result<ArmModel, ArmError> {
         ArmData::load(path.as_ref()).map(ArmModel::wrap)

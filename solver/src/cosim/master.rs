@@ -149,6 +149,10 @@ pub struct MasterOptions {
     pub reference: f64,
     /// Time the FE step's phases (`fe::StepProfile`, in the trace's `fe_profile`).
     pub profile: bool,
+    /// Stop the run when the elbow angle is further than this from the reference
+    /// [rad], and say why: the loop diverged, and the text given here is the
+    /// likely cause (e.g. the gains). None: no such check.
+    pub max_deviation: Option<(f64, String)>,
 }
 
 /// The coupled histories, one sample at t = 0 and one after every macro step.
@@ -290,6 +294,13 @@ pub fn run_observed(
         link.do_step(t, t_next - t, inputs).map_err(ctl_err(t))?;
         out = link.outputs().map_err(ctl_err(t_next))?;
         tr.controller_time_s += c0.elapsed().as_secs_f64();
+        if let Some(message) = non_finite_output(&out, t_next) {
+            // Set on the muscles, a NaN would surface steps later as a
+            // non-finite body state; named here, it is the controller's.
+            tr.stopped = Some(Stopped { time: t, message });
+            tr.macro_steps = k;
+            break;
+        }
         sim.set_group_activation(FLEXOR_MATERIAL, out.flexor_activation)
             .map_err(fe_err(t))?;
         sim.set_group_activation(EXTENSOR_MATERIAL, out.extensor_activation)
@@ -311,6 +322,15 @@ pub fn run_observed(
         record(&mut tr, &mut sim, fe, t_next, &out).map_err(fe_err(t_next))?;
         observe(&mut sim).map_err(out_err(t_next))?;
         tr.output_time_s += o0.elapsed().as_secs_f64();
+        if let Some(message) = fault_in_sample(&tr, opts) {
+            // The sample at t_next is kept: it shows the fault.
+            tr.stopped = Some(Stopped {
+                time: t_next,
+                message,
+            });
+            tr.macro_steps = k + 1;
+            break;
+        }
     }
     tr.fe_profile = sim.profile().cloned();
     if tr.stopped.is_none() {
@@ -319,6 +339,54 @@ pub fn run_observed(
     tr.fe_steps = sim.steps();
     tr.wall_time_s = started.elapsed().as_secs_f64();
     Ok(tr)
+}
+
+/// The first controller output that is not finite, named with its value.
+fn non_finite_output(out: &LinkOutputs, t: f64) -> Option<String> {
+    let outputs = [
+        ("flexor_activation", out.flexor_activation),
+        ("extensor_activation", out.extensor_activation),
+        ("moment_demand", out.moment_demand),
+        ("flexor_excitation", out.flexor_excitation),
+        ("extensor_excitation", out.extensor_excitation),
+    ];
+    outputs
+        .iter()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(name, v)| {
+            format!("t = {t:.6e} s: the controller's output {name} = {v} is not finite")
+        })
+}
+
+/// What is wrong with the newest sample, if anything: a muscle force that is not
+/// finite (the first, by name), or an elbow angle further from the reference
+/// than `opts.max_deviation`.
+fn fault_in_sample(tr: &ClosedLoopTrace, opts: &MasterOptions) -> Option<String> {
+    let k = tr.time.len() - 1;
+    let t = tr.time[k];
+    for (m, forces) in tr.muscle_force.iter().enumerate() {
+        if !forces[k].is_finite() {
+            return Some(format!(
+                "t = {t:.6e} s: muscle {m}'s force = {} N is not finite",
+                forces[k]
+            ));
+        }
+    }
+    let theta = tr.angle[k];
+    if let Some((max, cause)) = &opts.max_deviation {
+        let off = theta - opts.reference;
+        if !theta.is_finite() || off.abs() > *max {
+            return Some(format!(
+                "t = {t:.6e} s: the elbow angle diverged: {:.2}° is {:.2}° from the \
+                 reference {:.2}° (more than the {:.1}° allowed); likely cause: {cause}",
+                theta.to_degrees(),
+                off.abs().to_degrees(),
+                opts.reference.to_degrees(),
+                max.to_degrees()
+            ));
+        }
+    }
+    None
 }
 
 fn record(

@@ -15,26 +15,34 @@ use crate::fe::model::{
     BeamSectionDef, Element, Joint, JointSpring, Load, Material, Model, Motion, ViaPoint,
 };
 
-/// Reads, parses and validates a deck.
+/// Reads, parses and validates a deck. Every error names the file.
 pub fn load(path: impl AsRef<Path>) -> Result<Model, DeckError> {
     let path = path.as_ref();
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| DeckError::Io {
+    let bytes = crate::io::json::read_bytes(path).map_err(|message| DeckError::Io {
         file: file.clone(),
-        source,
+        source: std::io::Error::other(message),
     })?;
-    from_str(&file, &text)
+    from_slice(&file, &bytes)
 }
 
 /// Parses and validates a deck held in memory; `file` names it in errors.
 pub fn from_str(file: &str, text: &str) -> Result<Model, DeckError> {
-    let model: Model = serde_json::from_str(text).map_err(|e| DeckError::Json {
+    from_slice(file, text.as_bytes())
+}
+
+/// Parses and validates a deck's bytes; `file` names it in errors. JSON errors name
+/// the path of the failing value (`elements[3].nodes[1]: invalid type: ...`), and a
+/// model that parses but is invalid comes back as [`DeckError::InFile`] around
+/// the [`DeckError::Invalid`] that names the value.
+pub fn from_slice(file: &str, bytes: &[u8]) -> Result<Model, DeckError> {
+    let model: Model = crate::io::json::from_slice(bytes).map_err(|e| DeckError::Json {
         file: file.to_string(),
-        line: e.line(),
-        column: e.column(),
+        line: e.line,
+        column: e.column,
         message: e.to_string(),
     })?;
-    validate(&model)?;
+    validate(&model).map_err(|e| e.in_file(file))?;
     Ok(model)
 }
 

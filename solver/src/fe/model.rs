@@ -75,7 +75,9 @@ impl Node {
 
 /// A material, looked up by name from elements.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
+// Unknown fields are errors, as everywhere in a deck: a misspelt optional field
+// would otherwise be dropped without a word.
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Material {
     /// Compressible neo-Hookean solid for `hex8` elements. `density` [kg/m³],
     /// `young` [Pa], `poisson` in (−1, 0.5); `hourglass` is the hourglass-control
@@ -129,7 +131,7 @@ pub enum ViaPoint {
 
 /// An element. `part` (optional) names one of [`Model::parts`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Element {
     /// 8-node hexahedron (node order as in `mesh::block`), a `neo_hookean` or
     /// `ogden_prony` material.

@@ -67,6 +67,9 @@ pub struct Simulation {
     energy: Energy,
     /// Stable step estimate (before the safety factor) and the element that sets it.
     stable: StableStep,
+    /// With `control.dt_override`: the stable step of the last step taken, to
+    /// name a step above it as the likely cause of a failure.
+    forced_step_stable: Option<StableStep>,
     added_mass: f64,
     history: History,
     output_count: u64,
@@ -80,9 +83,19 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Reads a deck and builds its simulation.
+    /// Reads a deck and builds its simulation; a model error names the file
+    /// ([`DeckError::InFile`](crate::fe::DeckError::InFile)).
     pub fn from_deck(path: impl AsRef<std::path::Path>) -> Result<Simulation, SimError> {
-        Simulation::new(&deck::load(path)?)
+        let path = path.as_ref();
+        let file = path.display().to_string();
+        let model = deck::load(path)?;
+        Simulation::new(&model).map_err(|e| e.in_file(&file))
+    }
+
+    /// [`Simulation::from_deck`] on a deck's bytes, `file` naming it in errors.
+    pub fn from_deck_bytes(file: &str, bytes: &[u8]) -> Result<Simulation, SimError> {
+        let model = deck::from_slice(file, bytes)?;
+        Simulation::new(&model).map_err(|e| e.in_file(file))
     }
 
     /// Validates the model and builds the simulation at t = 0 (forces evaluated,
@@ -116,6 +129,7 @@ impl Simulation {
             contacts,
             energy: Energy::default(),
             stable: StableStep::default(),
+            forced_step_stable: None,
             added_mass,
             history,
             output_count: 0,
@@ -453,9 +467,43 @@ impl Simulation {
 
     /// The phases of one step, ending at `limit` if the step reaches it.
     fn step_within(&mut self, limit: f64) -> Result<(), SimError> {
+        self.step_within_unchecked(limit)
+            .map_err(|e| self.with_step_cause(e))
+    }
+
+    /// A failure of a run whose step is forced (`control.dt_override`) above the
+    /// stable step: that is the likely cause, and the error says so
+    /// ([`SimError::StepAboveStable`]).
+    fn with_step_cause(&self, e: SimError) -> SimError {
+        let failed_run = matches!(
+            e,
+            SimError::NonFinite { .. }
+                | SimError::EnergyBalance { .. }
+                | SimError::InvertedElement { .. }
+                | SimError::Element { .. }
+                | SimError::Penetration { .. }
+        );
+        match (&self.forced_step_stable, self.model.control.dt_override) {
+            (Some(stable), Some(dt)) if failed_run && dt > stable.dt => SimError::StepAboveStable {
+                source: Box::new(e),
+                dt,
+                stable: stable.dt,
+                by: stable
+                    .limiting
+                    .clone()
+                    .unwrap_or_else(|| "the model".into()),
+            },
+            _ => e,
+        }
+    }
+
+    fn step_within_unchecked(&mut self, limit: f64) -> Result<(), SimError> {
         self.ensure_forces()?;
         let mut watch = Stopwatch::start(self.profile.is_some());
-        let (dt, landed) = choose_dt(&self.model.control, self.stable.dt, self.time, limit)?;
+        let (dt, landed) = choose_dt(&self.model.control, &self.stable, self.time, limit)?;
+        if self.model.control.dt_override.is_some() {
+            self.forced_step_stable = Some(self.stable.clone());
+        }
         update_velocities(
             dt,
             self.dt_prev,

@@ -111,6 +111,24 @@ pub struct ClosedLoopScenario {
     pub deformable_arm: Option<DeformableArmParams>,
 }
 
+/// The longest scenario [s]: 1000 s is a million macro steps at the default 1 ms,
+/// whose trace (about 20 columns of f64 per sample, more with the contact elbow)
+/// takes some 200 MB in memory before it is written, and hours of computing on the
+/// rigid arm; Table 3's runs last 0.4–3 s. A longer `duration_s` is a typo (ms
+/// for s) more often than a plan.
+pub const MAX_DURATION_S: f64 = 1000.0;
+
+/// A generator parameter's error as `prefix.parameter: message`.
+fn deformable_field_error(e: &crate::arm::deformable::DeformableArmError, prefix: &str) -> String {
+    use crate::arm::deformable::DeformableArmError;
+    match e {
+        DeformableArmError::Parameter { parameter, message } => {
+            format!("{prefix}.{parameter}: {message}")
+        }
+        other => format!("{prefix}: {other}"),
+    }
+}
+
 fn default_cocontraction() -> f64 {
     EXTENSOR_COCONTRACTION
 }
@@ -187,20 +205,39 @@ impl ClosedLoopScenario {
 
     /// Reads a scenario from a JSON file; errors name the file and the field.
     pub fn from_json_file(path: &Path) -> Result<ClosedLoopScenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::File {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        let s: ClosedLoopScenario =
-            serde_json::from_str(&text).map_err(|e| ScenarioError::File {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?;
-        s.validate().map_err(|message| ScenarioError::File {
+        let bytes = crate::io::json::read_bytes(path).map_err(|message| ScenarioError::File {
             path: path.to_path_buf(),
             message,
         })?;
+        ClosedLoopScenario::from_json_bytes(path, &bytes)
+    }
+
+    /// [`ClosedLoopScenario::from_json_file`] on the file's bytes (`path` names it
+    /// in errors): parsed with the failing field's path in the message, then
+    /// [`ClosedLoopScenario::validate`]d.
+    pub fn from_json_bytes(path: &Path, bytes: &[u8]) -> Result<ClosedLoopScenario, ScenarioError> {
+        let file_error = |message: String| ScenarioError::File {
+            path: path.to_path_buf(),
+            message,
+        };
+        let s: ClosedLoopScenario =
+            crate::io::json::from_slice(bytes).map_err(|e| file_error(e.to_string()))?;
+        s.validate().map_err(file_error)?;
         Ok(s)
+    }
+
+    /// The checks that need the arm, after [`ClosedLoopScenario::validate`]: the
+    /// deformable lower arm's parameters against the arm's bones (a cortex thicker
+    /// than a bone, a layer spacing that leaves a slice without a layer), without
+    /// generating the mesh. The message names the field (`deformable_arm.…`).
+    pub fn validate_on(&self, arm: &ArmModel) -> Result<(), String> {
+        self.validate()?;
+        if self.lower_arm == LowerArm::Deformable {
+            let p = self.deformable_arm.clone().unwrap_or_default();
+            p.validate(arm)
+                .map_err(|e| deformable_field_error(&e, "deformable_arm"))?;
+        }
+        Ok(())
     }
 
     /// Checks the values a user can get wrong; the message names the field.
@@ -223,13 +260,25 @@ impl ClosedLoopScenario {
                         .into(),
                 );
             }
-            p.validate().map_err(|e| e.to_string())?;
+            p.validate()
+                .map_err(|e| format!("contact_elbow.{}: {}", e.parameter, e.message))?;
         }
-        if self.deformable_arm.is_some() && self.lower_arm != LowerArm::Deformable {
+        if let Some(p) = &self.deformable_arm {
+            if self.lower_arm != LowerArm::Deformable {
+                return Err(format!(
+                    "deformable_arm: the generator's parameters are for the deformable lower \
+                     arm, but lower_arm is {}",
+                    self.lower_arm.name()
+                ));
+            }
+            // Sizes and counts before anything is allocated (the mesh's size limits).
+            p.validate_values()
+                .map_err(|e| deformable_field_error(&e, "deformable_arm"))?;
+        }
+        if self.duration_s > MAX_DURATION_S {
             return Err(format!(
-                "deformable_arm: the generator's parameters are for the deformable lower arm, \
-                 but lower_arm is {}",
-                self.lower_arm.name()
+                "duration_s: {} s is longer than the {MAX_DURATION_S} s a run may last",
+                self.duration_s
             ));
         }
         let positive = [
@@ -273,6 +322,12 @@ impl ClosedLoopScenario {
     }
 }
 
+/// How far the elbow angle may stray from the reference before `armsim run` calls
+/// the loop diverged [deg]: 20°. Table 3's closed-loop runs on the rigid arm stay
+/// within 3.3° of it (29–32 measured with the default gains), and unstable gains
+/// (kp 100 to 1e6 on 32) swing the arm 20–43° away within a second.
+pub const DIVERGENCE_DEG: f64 = 20.0;
+
 /// Which controller closes the loop.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ControllerChoice {
@@ -290,6 +345,14 @@ pub struct ClosedLoopOptions {
     pub macro_step: f64,
     /// Upper bound of the FE step [s].
     pub fe_dt: f64,
+    /// Force every FE step to this length [s], stable or not (`armsim run
+    /// --force-dt`): a step above the stable one makes the run fail, and the error
+    /// names the step as the cause. None: the stable step, bounded by `fe_dt`.
+    pub fe_dt_force: Option<f64>,
+    /// Stop a run with feedback (a gain not 0) when the elbow angle is further
+    /// than this from the reference [deg]: the loop diverged (`armsim run` sets
+    /// [`DIVERGENCE_DEG`]). None: no such check.
+    pub max_deviation_deg: Option<f64>,
     /// End time [s] instead of the scenario's duration.
     pub stop: Option<f64>,
     /// Gains instead of the scenario's.
@@ -316,6 +379,8 @@ impl Default for ClosedLoopOptions {
             controller: ControllerChoice::InProcess,
             macro_step: 1e-3,
             fe_dt: 1e-4,
+            fe_dt_force: None,
+            max_deviation_deg: None,
             stop: None,
             gains: None,
             elbow_damping: None,
@@ -360,6 +425,22 @@ fn make_link(
                 .map_err(ScenarioError::Controller)
         }
     }
+}
+
+/// The master's divergence check: the bound and, as the likely cause, the gains;
+/// none without feedback (all gains 0: the arm falls or swings freely by design).
+fn divergence_check(s: &ClosedLoopScenario, opts: &ClosedLoopOptions) -> Option<(f64, String)> {
+    let g = s.gains;
+    let feedback = g.kp != 0.0 || g.ki != 0.0 || g.kd != 0.0;
+    opts.max_deviation_deg.filter(|_| feedback).map(|deg| {
+        (
+            deg.to_radians(),
+            format!(
+                "the controller gains (kp {}, ki {}, kd {}) make the loop unstable",
+                g.kp, g.ki, g.kd
+            ),
+        )
+    })
 }
 
 /// Runs a closed-loop scenario.
@@ -420,6 +501,7 @@ pub fn run_with(
             extensor_activation: out0.extensor_activation,
             elbow_damping: s.elbow_damping_nms_per_rad,
             dt_max: opts.fe_dt,
+            dt_force: opts.fe_dt_force,
             lower_arm: match &s.deformable_arm {
                 Some(p) => LowerArmModel::Deformable(Box::new(p.clone())),
                 None => s.lower_arm.fe_model(),
@@ -439,6 +521,7 @@ pub fn run_with(
             stop,
             reference,
             profile: opts.profile,
+            max_deviation: divergence_check(s, opts),
         },
         &mut |sim| {
             run_output::show_time(&bar, sim);

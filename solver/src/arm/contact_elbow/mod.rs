@@ -192,7 +192,8 @@ impl ContactElbowParams {
             ("trochlea_facets", self.trochlea_facets, [8, 1]),
             ("notch_facets", self.notch_facets, [2, 1]),
         ] {
-            if f[0] < min[0] || f[1] < min[1] || f[0] * f[1] > 100_000 {
+            // saturating: [2^32, 2^32] must not wrap round to 0 facets.
+            if f[0] < min[0] || f[1] < min[1] || f[0].saturating_mul(f[1]) > 100_000 {
                 return Err(invalid(
                     name,
                     format!("{f:?} must be at least {min:?} and at most 100 000 facets"),

@@ -123,6 +123,18 @@ pub struct DeformableArmParams {
     pub hand_radii_of_gyration: [f64; 3],
 }
 
+/// The largest `cross_section_divisions`: 32 (the default is 8; 16 has been run).
+/// The mesh grows as its square.
+pub const MAX_CROSS_SECTION_DIVISIONS: usize = 32;
+/// The smallest `layer_spacing` [m]: 2 mm, about 140 layers over the forearm
+/// (the default is 10 mm; 5 mm has been run). With 32 divisions: 32² × 140 ≈ 0.14
+/// million hexahedra.
+pub const MIN_LAYER_SPACING: f64 = 0.002;
+/// The largest `slices_per_bone`: 50, slices of about 5 mm (the default is 5).
+pub const MAX_SLICES_PER_BONE: usize = 50;
+/// The largest `sleeve_sweep_divisions`: 32 (the default is 4).
+pub const MAX_SLEEVE_SWEEP_DIVISIONS: usize = 32;
+
 impl Default for DeformableArmParams {
     fn default() -> Self {
         let hand_length = 0.086_645_6;
@@ -231,6 +243,29 @@ impl DeformableArmParams {
         for r in self.hand_radii_of_gyration {
             above_zero("hand_radii_of_gyration", r, true)?;
         }
+        // The terms first, by index (the material's own checks say `prony[].decay`).
+        for (k, t) in self.tissue_ogden.iter().enumerate() {
+            for (field, v) in [("mu", t.mu), ("alpha", t.alpha)] {
+                if !v.is_finite() {
+                    let name = format!("tissue_ogden[{k}].{field}");
+                    return Err(invalid(&name, format!("{v} must be finite")));
+                }
+            }
+            if t.mu * t.alpha <= 0.0 {
+                return Err(invalid(
+                    &format!("tissue_ogden[{k}]"),
+                    format!("mu·alpha = {}·{} must be positive", t.mu, t.alpha),
+                ));
+            }
+        }
+        for (k, t) in self.tissue_prony.iter().enumerate() {
+            above_zero(
+                &format!("tissue_prony[{k}].shear_modulus"),
+                t.shear_modulus,
+                true,
+            )?;
+            above_zero(&format!("tissue_prony[{k}].decay"), t.decay, false)?;
+        }
         // The material's own checks name its fields (`poisson: …`, `prony[1].decay: …`):
         // here they are the parameters `tissue_poisson`, `tissue_prony[1].decay`, …
         self.tissue_material().validate().map_err(|e| {
@@ -263,6 +298,42 @@ impl DeformableArmParams {
             return Err(invalid(
                 "cross_section_divisions",
                 format!("{} is too few: at least 2", self.cross_section_divisions),
+            ));
+        }
+        // Upper bounds, checked before any mesh is allocated (docs/reliability.md):
+        // each is well past the finest mesh the project has run (16 divisions,
+        // 5 mm layers) and keeps the largest mesh they allow to about 0.15 million
+        // hexahedra.
+        let limits = [
+            (
+                "cross_section_divisions",
+                self.cross_section_divisions,
+                MAX_CROSS_SECTION_DIVISIONS,
+            ),
+            ("slices_per_bone", self.slices_per_bone, MAX_SLICES_PER_BONE),
+            (
+                "sleeve_sweep_divisions",
+                self.sleeve_sweep_divisions,
+                MAX_SLEEVE_SWEEP_DIVISIONS,
+            ),
+            (
+                "sleeve_columns",
+                self.sleeve_columns,
+                self.cross_section_divisions,
+            ),
+        ];
+        for (name, n, max) in limits {
+            if n > max {
+                return Err(invalid(name, format!("{n} is more than the {max} allowed")));
+            }
+        }
+        if self.layer_spacing < MIN_LAYER_SPACING {
+            return Err(invalid(
+                "layer_spacing",
+                format!(
+                    "{:?} m is below the {MIN_LAYER_SPACING} m allowed",
+                    self.layer_spacing
+                ),
             ));
         }
         Ok(())

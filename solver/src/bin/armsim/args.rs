@@ -42,6 +42,14 @@ pub(crate) struct RunArgs {
     /// Explicit time step [s]; the lower arm is driven, so it sets the step.
     #[arg(long, value_name = "SECONDS", default_value_t = 1e-4)]
     dt: f64,
+    /// Closed loop: force every FE step to SECONDS, stable or not (to see what a step
+    /// above the stable one does: the run stops, naming the step as the cause).
+    #[arg(long, value_name = "SECONDS")]
+    force_dt: Option<f64>,
+    /// Closed loop: stop when the elbow angle is more than DEG from the reference
+    /// (the loop diverged); 0 = no such check. Runs without feedback are not checked.
+    #[arg(long, value_name = "DEG", default_value_t = solver::scenario::closed_loop::DIVERGENCE_DEG)]
+    max_deviation: f64,
     /// Fraction of Table 3's duration to simulate, in (0, 1] (short variants).
     #[arg(long, value_name = "FRACTION", default_value_t = 1.0)]
     duration_scale: f64,
@@ -149,6 +157,17 @@ impl RunArgs {
             }
         }
         let gains = self.gains.as_deref().map(parse_gains).transpose()?;
+        if let Some(dt) = self.force_dt {
+            if !(dt.is_finite() && dt > 0.0 && dt <= 1e-3) {
+                return Err(format!("--force-dt {dt}: must be in (0, 1e-3] s"));
+            }
+        }
+        if !(self.max_deviation.is_finite() && self.max_deviation >= 0.0) {
+            return Err(format!(
+                "--max-deviation {}: must be >= 0",
+                self.max_deviation
+            ));
+        }
         Ok(RunOptions {
             dt: self.dt,
             duration_scale: self.duration_scale,
@@ -160,6 +179,8 @@ impl RunArgs {
                 },
                 macro_step,
                 fe_dt: self.dt,
+                fe_dt_force: self.force_dt,
+                max_deviation_deg: (self.max_deviation > 0.0).then_some(self.max_deviation),
                 stop: self.stop,
                 gains,
                 elbow_damping: self.elbow_damping,

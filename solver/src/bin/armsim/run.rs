@@ -54,6 +54,20 @@ fn headline(r: &RunResult) -> String {
     parts.join(", ")
 }
 
+/// A scenario file, parsed and checked against the arm before anything is built:
+/// every error names the file and the field (docs/reliability.md).
+pub(crate) fn load_scenario(arm: &ArmModel, path: &Path) -> Result<ClosedLoopScenario, String> {
+    let sc = ClosedLoopScenario::from_json_file(path).map_err(|e| e.to_string())?;
+    sc.validate_on(arm).map_err(|message| {
+        ScenarioError::File {
+            path: path.to_path_buf(),
+            message,
+        }
+        .to_string()
+    })?;
+    Ok(sc)
+}
+
 pub(crate) fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), String> {
     let (r, dir) = match id.parse::<u32>() {
         Ok(id) => {
@@ -66,7 +80,7 @@ pub(crate) fn cmd_run(arm: &ArmModel, id: &str, args: &RunArgs) -> Result<(), St
         }
         Err(_) if id.ends_with(".json") => {
             let path = Path::new(id);
-            let sc = ClosedLoopScenario::from_json_file(path).map_err(|e| e.to_string())?;
+            let sc = load_scenario(arm, path)?;
             let stem = path
                 .file_stem()
                 .map_or("scenario".into(), |s| s.to_string_lossy().into_owned());

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 /// Group parameters of a muscle material (docs/model.md §3, Table 2 `muscle_material`), SI units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MuscleMaterial {
     /// Maximum isometric stress σ_max [Pa] (Table 2 gives MPa).
     pub sigma_max: f64,

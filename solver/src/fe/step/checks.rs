@@ -18,29 +18,44 @@ use crate::fe::rigid::Body;
 /// does not wait, and an unstable step makes the jump energy grow exponentially.
 pub const ENERGY_DRIFT_GRACE_STEPS: u64 = 100;
 
-/// Every node's position and velocity and every body's state must be finite.
+/// Every node's position and velocity and every body's state must be finite. The
+/// error names the first quantity that is not, and its value
+/// (`node 3 velocity = [NaN, 0, 0]`, `rigid body 1 (forearm) angular momentum = ...`).
 pub(crate) fn check_finite(time: f64, nodes: &Nodes, bodies: &[Body]) -> Result<(), SimError> {
+    let bad = |v: &[f64]| !v.iter().all(|c| c.is_finite());
+    let show = |v: &[f64]| {
+        let parts: Vec<String> = v.iter().map(|c| format!("{c:e}")).collect();
+        format!("[{}]", parts.join(", "))
+    };
     for k in 0..nodes.x.len() {
-        if !(nodes.x[k].iter().all(|c| c.is_finite()) && nodes.v[k].iter().all(|c| c.is_finite())) {
-            return Err(SimError::NonFinite {
-                time,
-                what: format!("node {k} position or velocity"),
-            });
+        for (name, v) in [("position", &nodes.x[k]), ("velocity", &nodes.v[k])] {
+            if bad(v.as_slice()) {
+                return Err(SimError::NonFinite {
+                    time,
+                    what: format!("node {k} {name} = {}", show(v.as_slice())),
+                });
+            }
         }
     }
     for (b, body) in bodies.iter().enumerate() {
-        let finite = body
-            .center
-            .iter()
-            .chain(body.velocity.iter())
-            .chain(body.angular_momentum.iter())
-            .all(|c| c.is_finite())
-            && body.orientation.coords.iter().all(|c| c.is_finite());
-        if !finite {
-            return Err(SimError::NonFinite {
-                time,
-                what: format!("rigid body {b} state"),
-            });
+        let name = if body.name.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", body.name)
+        };
+        let orientation = body.orientation.coords;
+        for (quantity, v) in [
+            ("centre", body.center.as_slice()),
+            ("velocity", body.velocity.as_slice()),
+            ("angular momentum", body.angular_momentum.as_slice()),
+            ("orientation", orientation.as_slice()),
+        ] {
+            if bad(v) {
+                return Err(SimError::NonFinite {
+                    time,
+                    what: format!("rigid body {b}{name} {quantity} = {}", show(v)),
+                });
+            }
         }
     }
     Ok(())
@@ -97,7 +112,8 @@ mod tests {
         match err {
             SimError::NonFinite { time, what } => {
                 assert_eq!(time, 0.5);
-                assert_eq!(what, "node 3 position or velocity");
+                // NaN's `{:e}` is "NaN"; 0 is "0e0".
+                assert_eq!(what, "node 3 position = [0e0, NaN, 0e0]");
             }
             other => panic!("{other:?}"),
         }
@@ -113,7 +129,8 @@ mod tests {
         bodies[1].velocity.x = f64::INFINITY;
         let err = check_finite(0.0, &nodes, &bodies).unwrap_err();
         assert!(
-            matches!(&err, SimError::NonFinite { what, .. } if what == "rigid body 1 state"),
+            matches!(&err, SimError::NonFinite { what, .. }
+                if what.starts_with("rigid body 1") && what.ends_with(" velocity = [inf, 0e0, 0e0]")),
             "{err:?}"
         );
     }

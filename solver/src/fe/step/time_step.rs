@@ -98,6 +98,13 @@ pub(crate) fn inverse_mass(
     w + spill
 }
 
+/// The shortest step a run may take [s]: 10 ns, a thousand times below the
+/// shortest the project's models need (the contact elbow's few µs, the deformable
+/// arm's 18 µs). A step below it comes from a value that makes a model absurdly
+/// stiff or light (an elbow damper of 1e12 N m s/rad, a mass of 1e-300 kg), and
+/// would take billions of steps per simulated millisecond: a hang, not a run.
+pub const MIN_TIME_STEP: f64 = 1e-8;
+
 /// Δt_{n+½}: safety · stable estimate (or the override), bounded by dt_max,
 /// then shortened so that a whole number of equal steps reaches `limit` from `time`:
 /// Δt = remaining / ceil(remaining / Δt_est). Equal sub-steps (rather than one
@@ -105,9 +112,10 @@ pub(crate) fn inverse_mass(
 /// differences second-order and the energy balance free of step-change drift.
 /// Returns the step and whether it is the one that lands on `limit` (decided here,
 /// not by comparing times afterwards: t + (limit − t) can miss limit by an ulp).
+/// A step below [`MIN_TIME_STEP`] is an error naming what sets it (`limiting`).
 pub(crate) fn choose_dt(
     control: &Control,
-    stable_dt: f64,
+    stable: &StableStep,
     time: f64,
     limit: f64,
 ) -> Result<(f64, bool), SimError> {
@@ -115,7 +123,7 @@ pub(crate) fn choose_dt(
     let dt = match c.dt_override {
         Some(dt) => dt,
         None => {
-            let dt = (c.safety_factor * stable_dt).min(c.dt_max.unwrap_or(f64::INFINITY));
+            let dt = (c.safety_factor * stable.dt).min(c.dt_max.unwrap_or(f64::INFINITY));
             if !dt.is_finite() {
                 return Err(SimError::UnboundedTimeStep);
             }
@@ -124,6 +132,22 @@ pub(crate) fn choose_dt(
     };
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(SimError::BadTimeStep { dt });
+    }
+    if dt < MIN_TIME_STEP {
+        let by = if c.dt_override.is_none() && c.safety_factor * stable.dt <= dt {
+            stable
+                .limiting
+                .clone()
+                .unwrap_or_else(|| "the model".into())
+        } else {
+            "the deck's control.dt_max or control.dt_override".into()
+        };
+        return Err(SimError::TimeStepTooSmall {
+            time,
+            dt,
+            min: MIN_TIME_STEP,
+            by,
+        });
     }
     let remaining = limit - time;
     if !remaining.is_finite() {
@@ -179,19 +203,50 @@ mod tests {
         assert_eq!(s.limiting.as_deref(), Some("b"));
     }
 
+    /// A stable-step estimate of `dt` set by element 0.
+    fn est(dt: f64) -> StableStep {
+        StableStep {
+            dt,
+            limiting: Some("element 0".into()),
+        }
+    }
+
+    #[test]
+    fn a_step_below_the_floor_is_an_error_naming_what_sets_it() {
+        // 0.9 · 1e-9 s, from element 0: below MIN_TIME_STEP (1e-8 s).
+        match choose_dt(&Control::default(), &est(1e-9), 0.25, 1.0) {
+            Err(SimError::TimeStepTooSmall { time, dt, by, .. }) => {
+                assert_eq!((time, by.as_str()), (0.25, "element 0"));
+                assert!((dt - 0.9e-9).abs() < 1e-24, "{dt}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // A deck's own tiny bound is named as the cause instead.
+        let tiny = Control {
+            dt_max: Some(1e-300),
+            ..Control::default()
+        };
+        match choose_dt(&tiny, &est(1.0), 0.0, 1.0) {
+            Err(SimError::TimeStepTooSmall { by, .. }) => assert!(by.contains("dt_max"), "{by}"),
+            other => panic!("{other:?}"),
+        }
+        // Just above the floor the step is taken (0.9 · 2e-8 s).
+        assert!(choose_dt(&Control::default(), &est(2e-8), 0.0, 1.0).is_ok());
+    }
+
     #[test]
     fn a_step_that_does_not_divide_the_interval_becomes_equal_sub_steps() {
         // 1 ms to go at 0.9 · 4e-4 = 3.6e-4 s: ceil(2.78) = 3 sub-steps of 1/3 ms;
         // with less than one step to go, the step is what remains and it lands.
         let control = Control::default();
-        let (dt, landed) = choose_dt(&control, 4e-4, 0.5, 0.501).unwrap();
+        let (dt, landed) = choose_dt(&control, &est(4e-4), 0.5, 0.501).unwrap();
         assert!((dt - (0.501 - 0.5) / 3.0).abs() < 1e-18, "{dt}");
         assert!(!landed);
-        let (dt, landed) = choose_dt(&control, 4e-4, 0.5, 0.5003).unwrap();
+        let (dt, landed) = choose_dt(&control, &est(4e-4), 0.5, 0.5003).unwrap();
         assert_eq!(dt, 0.5003 - 0.5);
         assert!(landed);
         // No limit in sight: the step itself.
-        let (dt, landed) = choose_dt(&control, 4e-4, 0.5, f64::INFINITY).unwrap();
+        let (dt, landed) = choose_dt(&control, &est(4e-4), 0.5, f64::INFINITY).unwrap();
         assert_eq!(dt, 0.9 * 4e-4);
         assert!(!landed);
     }
@@ -200,7 +255,7 @@ mod tests {
     fn nothing_limiting_the_step_is_an_error_unless_dt_max_bounds_it() {
         let control = Control::default();
         assert!(matches!(
-            choose_dt(&control, f64::INFINITY, 0.0, 1.0),
+            choose_dt(&control, &est(f64::INFINITY), 0.0, 1.0),
             Err(SimError::UnboundedTimeStep)
         ));
         let bounded = Control {
@@ -208,7 +263,7 @@ mod tests {
             ..Control::default()
         };
         assert_eq!(
-            choose_dt(&bounded, f64::INFINITY, 0.0, 1.0).unwrap(),
+            choose_dt(&bounded, &est(f64::INFINITY), 0.0, 1.0).unwrap(),
             (0.1, false)
         );
         let zero = Control {
@@ -216,7 +271,7 @@ mod tests {
             ..Control::default()
         };
         assert!(matches!(
-            choose_dt(&zero, 1.0, 0.0, 1.0),
+            choose_dt(&zero, &est(1.0), 0.0, 1.0),
             Err(SimError::BadTimeStep { .. })
         ));
     }
