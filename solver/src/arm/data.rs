@@ -468,7 +468,11 @@ mod tests {
         let text =
             edited(|v| v["muscles"][0]["via_points"][1]["position_m"][2] = serde_json::Value::Null);
         let e = ArmData::from_json(&text, "a.json").unwrap_err().to_string();
-        assert!(e.starts_with("a.json: invalid type: null"), "{e}");
+        // The path of the value comes first (io::json).
+        assert!(
+            e.starts_with("a.json: muscles[0].via_points[1].position_m[2]: invalid type: null"),
+            "{e}"
+        );
         let text = edited(|v| v["lower_arm"]["mass_kg"] = serde_json::json!(0.0));
         let e = ArmData::from_json(&text, "a.json").unwrap_err().to_string();
         assert_eq!(e, "a.json: lower_arm.mass_kg: 0 must be > 0");

@@ -336,7 +336,7 @@ pub fn names_a_field(message: &str, seed: &Value, mutated: Option<&Value>, m: &M
 
 /// Table 3's closed-loop rows as scenario files: 29 and 32 on the rigid arm, and,
 /// with every generator parameter written out, the deformable arm (33) and the
-/// contact elbow (28).
+/// contact elbow (28); and the example scenario files.
 pub fn scenario_seeds() -> Vec<(String, Value)> {
     let mut seeds = Vec::new();
     for id in [29, 32] {
@@ -351,5 +351,11 @@ pub fn scenario_seeds() -> Vec<(String, Value)> {
     s.deformable_arm = Some(Default::default());
     s.contact_elbow = Some(Default::default());
     seeds.push(("sim28.json".into(), serde_json::to_value(&s).unwrap()));
+    // The example files of docs/closed-loop.md, as a user would start from them.
+    for name in ["pulse_0.5n_no_damper.json", "pulse_2n_no_damper.json"] {
+        let path = format!("{}/examples/scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(path).unwrap();
+        seeds.push((name.to_string(), serde_json::from_str(&text).unwrap()));
+    }
     seeds
 }
