@@ -513,6 +513,7 @@ mod tests {
             stop: 0.05,
             reference: arm.theta0(),
             profile: false,
+            max_deviation: None,
         };
         let tr = run(&fe, &mut link, &opts).expect("a failure mid-run is not an error");
         // Steps 0..19 went through; step 20, from t = 20 ms, failed: the samples
