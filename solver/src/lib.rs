@@ -7,6 +7,7 @@
 pub mod arm;
 pub mod cosim;
 pub mod fe;
+pub mod fit;
 pub mod io;
 pub mod report;
 pub mod scenario;

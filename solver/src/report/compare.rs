@@ -220,15 +220,16 @@ pub fn write_overlay(
     )
 }
 
-/// Reads a result folder (`timeseries.csv` with `time_s` and `elbow_angle_deg`;
-/// `summary.json`'s `stopped_by` if it has one), labelled `label`.
-pub fn read_run_dir(dir: &Path, label: &str) -> Result<AngleTrace, ReportError> {
-    let path = dir.join("timeseries.csv");
+/// Reads the `time_s` and `elbow_angle_deg` columns of a CSV file (a
+/// `timeseries.csv` of `armsim run`, or a measured trace with those two columns and
+/// any others): the times and the angles [deg]. Errors name the file, and the column
+/// or the row.
+pub fn read_angle_csv(path: &Path) -> Result<(Vec<f64>, Vec<f64>), ReportError> {
     let data = |message: String| ReportError::Data {
         path: path.display().to_string(),
         message,
     };
-    let mut reader = csv::Reader::from_path(&path).map_err(|e| data(e.to_string()))?;
+    let mut reader = csv::Reader::from_path(path).map_err(|e| data(e.to_string()))?;
     let headers = reader.headers().map_err(|e| data(e.to_string()))?.clone();
     let column = |name: &str| {
         headers
@@ -249,6 +250,13 @@ pub fn read_run_dir(dir: &Path, label: &str) -> Result<AngleTrace, ReportError> 
         time.push(value(ct, "time_s")?);
         angle_deg.push(value(ca, "elbow_angle_deg")?);
     }
+    Ok((time, angle_deg))
+}
+
+/// Reads a result folder (`timeseries.csv` with `time_s` and `elbow_angle_deg`;
+/// `summary.json`'s `stopped_by` if it has one), labelled `label`.
+pub fn read_run_dir(dir: &Path, label: &str) -> Result<AngleTrace, ReportError> {
+    let (time, angle_deg) = read_angle_csv(&dir.join("timeseries.csv"))?;
     let stopped_by = std::fs::read_to_string(dir.join("summary.json"))
         .ok()
         .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())

@@ -3,11 +3,12 @@
 //! stderr (`armsim: ...`) and a non-zero exit code.
 //!
 //! One file per command: `model.rs`, `run.rs`, `matrix.rs`, `bench.rs`, `simulate.rs`,
-//! `oscillate.rs`, `compare.rs`; `args.rs` holds the argument groups they share.
+//! `oscillate.rs`, `compare.rs`, `fit.rs`; `args.rs` holds the argument groups they share.
 
 mod args;
 mod bench;
 mod compare;
+mod fit;
 mod matrix;
 mod model;
 mod oscillate;
@@ -24,6 +25,7 @@ use solver::arm::ArmModel;
 use args::{LowerArmArg, RunArgs};
 use bench::{cmd_bench, BenchArgs};
 use compare::{cmd_compare, CompareArgs};
+use fit::{cmd_fit, FitArgs};
 use matrix::cmd_matrix;
 use model::model_json;
 use oscillate::{cmd_oscillate, OscillateArgs};
@@ -100,6 +102,12 @@ enum Command {
     /// peak and final angle, the lag of B behind A and the RMS difference, and an
     /// overlay plot (docs/armsim.md, "armsim compare").
     Compare(CompareArgs),
+    /// Identify closed-loop parameters (gains, co-contraction, delay, time constants,
+    /// the elbow damper) from a measured elbow-angle trace: Nelder–Mead on the RMS
+    /// angle error over a window, with each parameter's uncertainty and whether the
+    /// trace determines it. Writes <out>/fit.json, fit.png, iterations.csv
+    /// (docs/fit.md).
+    Fit(FitArgs),
 }
 
 fn load_arm(path: Option<&Path>) -> Result<ArmModel, String> {
@@ -129,6 +137,7 @@ fn main() -> ExitCode {
                 common,
             } => cmd_matrix(&arm, sims, *jobs, *quiet, common),
             Command::Oscillate(args) => cmd_oscillate(&arm, args),
+            Command::Fit(args) => cmd_fit(&arm, args),
             Command::Simulate(_) | Command::Compare(_) => unreachable!("handled above"),
         }),
     };
