@@ -135,7 +135,8 @@ pub fn fit_plot(r: &FitResult, ctx: &FitContext) -> Vec<Plot> {
             .zip(&r.measured.angle_deg)
             .map(|(&t, &a)| (t, a))
             .collect(),
-    );
+    )
+    .thin();
     let (t0, t1) = (r.measured.time[0], *r.measured.time.last().unwrap_or(&0.0));
     let response = Series::new(
         format!("fit: {fitted}"),
@@ -155,12 +156,18 @@ pub fn fit_plot(r: &FitResult, ctx: &FitContext) -> Vec<Plot> {
             .zip(&r.residuals)
             .map(|(&t, &e)| (t, e))
             .collect(),
-    );
+    )
+    .thin();
     vec![
         Plot {
+            // The trace's file name: a long path would not fit the title.
             title: format!(
                 "{}: fit to {} (rms {:.4}°)",
-                ctx.scenario, ctx.trace, r.rms_deg
+                ctx.scenario,
+                Path::new(&ctx.trace)
+                    .file_name()
+                    .map_or(ctx.trace.clone(), |f| f.to_string_lossy().into_owned()),
+                r.rms_deg
             ),
             x_label: "time [s]".into(),
             y_label: "elbow flexion angle [deg]".into(),

@@ -17,6 +17,10 @@ use super::ReportError;
 pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
+    /// Draw a 1 px line instead of 2 px: plotters joins the segments of a thick line
+    /// with miters, which on a noisy series (a measured trace, a residual) shoot
+    /// spikes far beyond the data, even out of the panel.
+    pub thin: bool,
 }
 
 impl Series {
@@ -24,7 +28,13 @@ impl Series {
         Series {
             name: name.into(),
             points,
+            thin: false,
         }
+    }
+
+    /// The same series drawn 1 px wide (see [`Series::thin`]).
+    pub fn thin(self) -> Series {
+        Series { thin: true, ..self }
     }
 }
 
@@ -153,18 +163,19 @@ fn draw_panel<DB: DrawingBackend>(
         .map_err(|e| e.to_string())?;
     for (i, s) in p.series.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
+        let width = if s.thin { 1 } else { 2 };
         chart
             .draw_series(LineSeries::new(
                 s.points
                     .iter()
                     .cloned()
                     .filter(|q| q.0.is_finite() && q.1.is_finite()),
-                color.stroke_width(2),
+                color.stroke_width(width),
             ))
             .map_err(|e| e.to_string())?
             .label(&s.name)
             .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(width))
             });
     }
     chart

@@ -261,7 +261,7 @@ pub(crate) fn cmd_fit(arm: &ArmModel, args: &FitArgs) -> Result<(), String> {
         .collect::<Vec<_>>()
         .join(", ");
     println!(
-        "{}: {values}; rms {:.5}°, {} runs ({} for the uncertainty), {}",
+        "{}: {values}; rms {:.5}°, {} runs + {} for the uncertainty, {}",
         ctx.scenario,
         r.rms_deg,
         r.evaluations,
