@@ -98,11 +98,23 @@ fn too_large_a_step_stops_with_a_typed_error() {
     let mut sim = Simulation::new(&model).unwrap();
     let err = sim.run().unwrap_err();
     // The velocity-jump energy passes the energy scale (the blow-up criterion) long
-    // before anything overflows.
-    assert!(
-        matches!(err, SimError::EnergyBalance { threshold, .. } if threshold == 1.0),
-        "{err}"
-    );
+    // before anything overflows; the forced step is named as the likely cause, with
+    // the stable step 2/ω = 0.2 s (ω = 10 rad/s) it exceeds.
+    match &err {
+        SimError::StepAboveStable {
+            source, dt, stable, ..
+        } => {
+            assert!(
+                matches!(**source, SimError::EnergyBalance { threshold, .. } if threshold == 1.0),
+                "{err}"
+            );
+            assert!(
+                (dt - 0.6).abs() < 1e-12 && (stable - 0.2).abs() < 1e-12,
+                "{err}"
+            );
+        }
+        other => panic!("{other}"),
+    }
     assert!(sim.steps() <= 5, "stopped only after {} steps", sim.steps());
     assert!(
         err.to_string().starts_with("t = "),
