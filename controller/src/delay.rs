@@ -96,10 +96,24 @@ impl History {
             return y_last;
         }
         // First index with time > s; in 1..len because t_first < s < t_last.
-        let i = self.samples.partition_point(|&(t, _)| t <= s);
+        let i = self.first_after(s);
         let (t0, y0) = self.samples[i - 1];
         let (t1, y1) = self.samples[i];
         y0 + (y1 - y0) * ((s - t0) / (t1 - t0))
+    }
+
+    /// Index of the first sample with time > `s` (`len` if none).
+    ///
+    /// A linear scan from the oldest sample, not a bisection: [`History::prune`]
+    /// keeps only the newest sample at or before the last step's `t − T_de`, and every
+    /// query of a step lies at most one step past that, so the answer is almost
+    /// always index 1 or 2 and the scan beats a bisection over the ~T_de/h samples.
+    #[inline]
+    pub(crate) fn first_after(&self, s: f64) -> usize {
+        self.samples
+            .iter()
+            .position(|&(t, _)| t > s)
+            .unwrap_or(self.samples.len())
     }
 
     /// Drops the samples before the one at or just before `t_now − T_de`: no
@@ -107,7 +121,7 @@ impl History {
     pub(crate) fn prune(&mut self, t_now: f64, t_de: f64) {
         let cutoff = t_now - t_de;
         // Number of samples with time <= cutoff; keep the last of them.
-        let n_old = self.samples.partition_point(|&(t, _)| t <= cutoff);
+        let n_old = self.first_after(cutoff);
         if n_old > 1 {
             self.samples.drain(..n_old - 1);
         }

@@ -1,13 +1,13 @@
 //! The controller of docs/model.md §4 assembled: delay → PID → split → activation,
-//! integrated over each communication step with bounded internal sub-steps.
+//! integrated over each communication step segment by segment (`segment.rs`).
 
 use std::collections::VecDeque;
 
-use crate::activation::{ActivationLags, ActivationState};
+use crate::activation::ActivationState;
 use crate::delay::History;
-use crate::lag::Lag;
 use crate::params::{validate_gains, ParamError, Params};
 use crate::pid::{moment_demand, Pid};
+use crate::segment::{advance_exact, Excitation, SegmentCoefficients, TimeConstants};
 use crate::split::split_moment_demand;
 
 /// Upper bound on the internal sub-steps of one [`Controller::do_step`] call.
@@ -136,6 +136,158 @@ pub struct Controller {
     flexor: ActivationState,
     extensor: ActivationState,
     history: History,
+    coefficients: CoefficientCache,
+}
+
+/// Breakpoints closer than this fraction of the step to a grid point of spacing
+/// h·2⁻³² are moved onto it (at most h·2⁻³³ ≈ 1.2e-10·h). That merges the kinks that
+/// rounding puts a few ulp inside a step (sample times + T_de that should fall on
+/// the step boundary) with the boundary, and makes the segment lengths of a
+/// recurring pattern bit-identical from step to step, so their coefficients are
+/// found in the cache. Moving a kink by ε changes e by at most ε·|Δslope| over a
+/// stretch of length ε, far below any other error of the scheme.
+const BREAKPOINT_GRID: f64 = 4_294_967_296.0; // 2^32
+
+/// The offset `tau` ∈ (0, h) (from the step start) of a breakpoint, on the grid of
+/// h·2⁻³².
+#[inline]
+fn breakpoint_offset(tau: f64, h: f64) -> f64 {
+    // Round to nearest by adding and removing 1.5·2⁵² (exact for |x| < 2⁵¹, here
+    // x < 2³²): `f64::round` is a libm call on the baseline x86-64 target.
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    let x = tau / h * BREAKPOINT_GRID;
+    ((x + MAGIC) - MAGIC) / BREAKPOINT_GRID * h
+}
+
+/// docs/model.md §4 over one segment where e is linear from `e.0` to `e.1`, with
+/// u = `e.2` at its start: the PID exactly as before, each activation chain by the
+/// exact segment update, refined around the events where that is not valid
+/// ([`refine`]). Returns u at the segment end.
+#[inline]
+fn advance_segment(
+    p: &Params,
+    tc: &TimeConstants,
+    cache: &mut CoefficientCache,
+    (delta, e_a, e_b, u_a): (f64, f64, f64, f64),
+    pid: &mut Pid,
+    flexor: &mut ActivationState,
+    extensor: &mut ActivationState,
+) -> f64 {
+    let k = cache.get(delta, tc);
+    // u(τ) = u_a + a1·τ + a2·τ² + b·(e^{−τ/T_f} − 1) on the segment (segment.rs).
+    let sigma = (e_b - e_a) / delta;
+    let a1 = p.kp * sigma + p.ki * e_a;
+    let a2 = 0.5 * p.ki * sigma;
+    let b = p.kd / p.t_f * ((e_a - pid.z) - p.t_f * sigma);
+    pid.advance(e_a, e_b, delta, &k.lag_f);
+    let u_b = moment_demand(p.kp, p.ki, p.kd, p.t_f, e_b, pid);
+    let (mf_a, me_a) = split_moment_demand(u_a, p.m_f, p.m_e, p.c_f, p.c_e);
+    let (mf_b, me_b) = split_moment_demand(u_b, p.m_f, p.m_e, p.c_f, p.c_e);
+    // The split is m_f = c_f + u/M_f, m_e = c_e − u/M_e for either sign of u.
+    let excitation = |m0: f64, m_end: f64, s: f64| Excitation {
+        m0,
+        m_end,
+        c1: s * a1,
+        c2: s * a2,
+        cf: s * b,
+    };
+    let m_f = excitation(mf_a, mf_b, 1.0 / p.m_f);
+    let m_e = excitation(me_a, me_b, -1.0 / p.m_e);
+    let exact_f = advance_exact(flexor, &m_f, k, p.a_min);
+    let exact_e = advance_exact(extensor, &m_e, k, p.a_min);
+    if !exact_f {
+        refine(flexor, &m_f, delta, 1, cache, tc, p);
+    }
+    if !exact_e {
+        refine(extensor, &m_e, delta, 1, cache, tc, p);
+    }
+    u_b
+}
+
+/// Pieces per refinement below the first level.
+const REFINEMENT: u64 = 10;
+/// Depth of the refinement: the shortest pieces are max_internal_step/REFINEMENT².
+const REFINEMENT_LEVELS: u32 = 3;
+
+/// One chain over a stretch of length `delta` on which the exact update failed
+/// (N_e meets or leaves a bound, or N_e − N_a changes sign, so the time constant
+/// switches, somewhere inside): cut it into pieces, of at most max_internal_step at
+/// level 1 and a tenth of the piece above at the levels below, and apply the exact
+/// update to each; only a piece of the last level that still contains the event
+/// gets the first-order-hold sub-step of `ActivationState::advance` (the scheme
+/// used before for every sub-step). So the approximate part of a step is at most
+/// one piece of max_internal_step/100 per event.
+fn refine(
+    chain: &mut ActivationState,
+    m: &Excitation,
+    delta: f64,
+    level: u32,
+    cache: &mut CoefficientCache,
+    tc: &TimeConstants,
+    p: &Params,
+) {
+    let n = if level == 1 {
+        // ≤ ceil(h / max_internal_step), which do_step bounds by MAX_SUBSTEPS_PER_STEP.
+        ((delta / p.max_internal_step).ceil() as u64).max(2)
+    } else {
+        REFINEMENT
+    };
+    let piece = delta / n as f64;
+    let decay = cache.get(piece, tc).lag_f.decay();
+    let (mut m_start, mut decay_start) = (m.m0, 1.0);
+    for j in 0..n {
+        let tau0 = j as f64 * piece;
+        let decay_end = decay_start * decay;
+        let m_end = if j + 1 == n {
+            m.m_end
+        } else {
+            m.at(tau0 + piece, decay_end)
+        };
+        let sub = m.from(tau0, decay_start, m_start, m_end);
+        let k = cache.get(piece, tc);
+        if !advance_exact(chain, &sub, k, p.a_min) {
+            if level < REFINEMENT_LEVELS {
+                refine(chain, &sub, piece, level + 1, cache, tc, p);
+            } else {
+                chain.advance(m_start, m_end, &k.substep_lags(tc), p.a_min);
+            }
+        }
+        (m_start, decay_start) = (m_end, decay_end);
+    }
+}
+
+/// Segment coefficients of the last few segment and piece lengths (a fixed step
+/// uses one; a step with a kink inside two or three; the refinement around an event
+/// one per level). Derived data, a pure function of δ and the fixed parameters: not
+/// part of the state, and ignored by `==`.
+#[derive(Clone, Debug, Default)]
+struct CoefficientCache {
+    entries: [Option<SegmentCoefficients>; 8],
+    next: usize,
+}
+
+impl PartialEq for CoefficientCache {
+    fn eq(&self, _: &CoefficientCache) -> bool {
+        true
+    }
+}
+
+impl CoefficientCache {
+    #[inline]
+    fn get(&mut self, delta: f64, tc: &TimeConstants) -> &mut SegmentCoefficients {
+        let found = self
+            .entries
+            .iter()
+            .position(|e| e.is_some_and(|k| k.delta.to_bits() == delta.to_bits()));
+        let i = found.unwrap_or_else(|| {
+            let i = self.next;
+            self.next = (i + 1) % self.entries.len();
+            self.entries[i] = Some(SegmentCoefficients::new(delta, tc));
+            i
+        });
+        // Filled just above when it was not found.
+        self.entries[i].get_or_insert_with(|| SegmentCoefficients::new(delta, tc))
+    }
 }
 
 fn check_inputs(inputs: &Inputs) -> Result<(), (&'static str, f64)> {
@@ -176,6 +328,7 @@ impl Controller {
             flexor: ActivationState::steady(params.c_f, params.a_min),
             extensor: ActivationState::steady(params.c_e, params.a_min),
             history: History::new(start_time, inputs.elbow_angle),
+            coefficients: CoefficientCache::default(),
             params,
         })
     }
@@ -183,10 +336,11 @@ impl Controller {
     /// Advances from `time()` = t to t + h with `inputs` (their values at t,
     /// held over the step).
     ///
-    /// Records (t, elbow_angle) in the delay history, then integrates with
-    /// n = ceil(h / max_internal_step) equal sub-steps, so any h > 0 works:
-    /// steps that change size, or are not multiples of the internal step. On
-    /// error nothing changes.
+    /// Records (t, elbow_angle) in the delay history, then integrates exactly over
+    /// the segments between the kinks of the delayed angle (README, "Discretization");
+    /// only around an event (T_na switching, N_e meeting or leaving a bound) does a
+    /// chain use pieces bounded by max_internal_step. Any h > 0 works: steps that
+    /// change size, or are not multiples of anything. On error nothing changes.
     pub fn do_step(&mut self, inputs: Inputs, h: f64) -> Result<(), StepError> {
         if !h.is_finite() {
             return Err(StepError::NonFiniteStep { h });
@@ -204,42 +358,62 @@ impl Controller {
                 max_substeps: MAX_SUBSTEPS_PER_STEP,
             });
         }
-        // n_f is in [1, MAX_SUBSTEPS_PER_STEP] here (h > 0), so the cast is exact.
-        let n = (n_f as u64).max(1);
-        let delta = h / n as f64;
-
         let t0 = self.time;
         let recorded = self.history.record(t0, inputs.elbow_angle);
         let r = inputs.elbow_angle_reference;
-
-        // All sub-steps share δ: the exponentials are computed once per call.
-        let lag_f = Lag::new(delta, p.t_f);
-        let lags = ActivationLags::new(delta, p.t_ne, p.t_naa, p.t_nad);
+        let tc = TimeConstants {
+            t_f: p.t_f,
+            t_ne: p.t_ne,
+            t_naa: p.t_naa,
+            t_nad: p.t_nad,
+        };
         let mut pid = self.pid;
         let mut flexor = self.flexor;
         let mut extensor = self.extensor;
 
-        let excitations = |e: f64, pid: &Pid| {
-            let u = moment_demand(p.kp, p.ki, p.kd, p.t_f, e, pid);
-            (u, split_moment_demand(u, p.m_f, p.m_e, p.c_f, p.c_e))
-        };
-        let mut e0 = r - self.history.delayed(t0, p.t_de);
-        let (_, (mut mf0, mut me0)) = excitations(e0, &pid);
-        let mut u1 = 0.0;
-        for k in 1..=n {
-            // The last sub-step ends exactly at t0 + h, so masters land on their grid.
-            let t1 = if k == n {
-                t0 + h
-            } else {
-                t0 + k as f64 * delta
-            };
-            let e1 = r - self.history.delayed(t1, p.t_de);
-            pid.advance(e0, e1, delta, &lag_f);
-            let (u, (mf1, me1)) = excitations(e1, &pid);
-            flexor.advance(mf0, mf1, &lags, p.a_min);
-            extensor.advance(me0, me1, &lags, p.a_min);
-            (e0, mf0, me0, u1) = (e1, mf1, me1, u);
+        // The step is cut where y_d has a kink: at the samples that the query
+        // times t − T_de pass over, t ∈ (t0, t0 + h). Between them e is linear
+        // and the segment update is exact (`segment.rs`).
+        let s0 = t0 - p.t_de;
+        let samples = self.history.samples();
+        let mut next_sample = self.history.first_after(s0);
+        let mut tau_a = 0.0;
+        let mut e_a = r - self.history.at(s0);
+        let mut u_a = moment_demand(p.kp, p.ki, p.kd, p.t_f, e_a, &pid);
+        loop {
+            let mut end = None;
+            while let Some(&(t_s, y_s)) = samples.get(next_sample) {
+                next_sample += 1;
+                if t_s - s0 >= h {
+                    break;
+                }
+                let tau = breakpoint_offset(t_s - s0, h);
+                if tau >= h {
+                    break;
+                }
+                if tau > tau_a {
+                    end = Some((tau, r - y_s));
+                    break;
+                }
+            }
+            let last = end.is_none();
+            // The last segment ends exactly at t0 + h, so masters land on their grid.
+            let (tau_b, e_b) = end.unwrap_or_else(|| (h, r - self.history.delayed(t0 + h, p.t_de)));
+            u_a = advance_segment(
+                p,
+                &tc,
+                &mut self.coefficients,
+                (tau_b - tau_a, e_a, e_b, u_a),
+                &mut pid,
+                &mut flexor,
+                &mut extensor,
+            );
+            (tau_a, e_a) = (tau_b, e_b);
+            if last {
+                break;
+            }
         }
+        let u1 = u_a;
 
         let finite = [
             t0 + h,
@@ -339,6 +513,7 @@ impl Controller {
             flexor: state.flexor,
             extensor: state.extensor,
             history: History::from_samples(VecDeque::from(state.history)),
+            coefficients: CoefficientCache::default(),
             params,
         })
     }

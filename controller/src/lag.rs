@@ -41,6 +41,12 @@ impl Lag {
         }
     }
 
+    /// e^{−δ/τ}, the decay of the initial condition over δ.
+    #[inline]
+    pub(crate) fn decay(&self) -> f64 {
+        self.a
+    }
+
     /// x(δ) for x(0) = `x0` and an input going linearly from `v0` to `v1`.
     ///
     /// Written as `v0 + a·(x0 − v0) + g·(v1 − v0)` (algebraically equal to

@@ -8,10 +8,11 @@
 //! with separate activation and deactivation time constants (§4.4). The
 //! outputs are the two activations N_a,f and N_a,e.
 //!
-//! [`Controller::do_step`] integrates one communication step of any size with
-//! equal internal sub-steps of at most [`Params::max_internal_step`], each
-//! filter discretized exactly for inputs linear over the sub-step, so the
-//! result hardly depends on the master's step (docs/model.md §4, Numerics). The dynamic
+//! [`Controller::do_step`] integrates one communication step of any size exactly
+//! between the kinks of the delayed angle (each filter solved in closed form), with
+//! pieces of at most [`Params::max_internal_step`]/100 only where an activation
+//! switches time constant or meets a bound, so the result hardly depends on the
+//! master's step (docs/model.md §4, Numerics). The dynamic
 //! state is plain data ([`ControllerState`]) for FMU get/set/serialize state.
 //!
 //! ```
@@ -31,9 +32,11 @@
 mod activation;
 mod delay;
 mod engine;
+mod expdd;
 mod lag;
 mod params;
 mod pid;
+mod segment;
 mod split;
 
 pub use activation::ActivationState;

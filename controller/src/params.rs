@@ -35,9 +35,12 @@ pub struct Params {
     pub c_e: f64,
     /// Minimum activation a_min [-]. Default 0.005 (Table 2).
     pub a_min: f64,
-    /// Upper bound on the internal integration step \[s\]. Default 1e-4: a
-    /// fiftieth of the fastest time constant (T_f = 4.4 ms, T_naa = 5 ms);
-    /// see the crate README for the measured effect of this choice.
+    /// Upper bound on the first level of pieces into which a segment is cut
+    /// around an event (an activation switching between T_naa and T_nad, or N_e
+    /// meeting or leaving a bound) \[s\]; two more levels divide by 10 each.
+    /// Elsewhere the step is integrated exactly and this bound plays no part.
+    /// Default 1e-4: a fiftieth of the fastest time constant (T_f = 4.4 ms,
+    /// T_naa = 5 ms); see the crate README for the measured effect.
     pub max_internal_step: f64,
 }
 
@@ -288,7 +291,10 @@ mod tests {
         // split's excitation would leave the controller infinite. The floor is
         // accepted, and just below it is refused naming the parameter.
         for (name, set) in [
-            ("m_f", (|p: &mut Params, v| p.m_f = v) as fn(&mut Params, f64)),
+            (
+                "m_f",
+                (|p: &mut Params, v| p.m_f = v) as fn(&mut Params, f64),
+            ),
             ("m_e", |p: &mut Params, v| p.m_e = v),
         ] {
             let mut p = Params::default();

@@ -562,14 +562,14 @@ fn corrupt_states_are_rejected() {
 
 // ---------------------------------------------------------------- internal step
 
-/// Justifies the default max_internal_step = 0.1 ms: against 10 µs internal
-/// steps (themselves within 4e-7 of 1 µs ones; 10 µs keeps the debug test fast), 1 s of 1 ms communication steps with a rich input (three sines up to
-/// 4 Hz, 0.28 rad, and a 0.2 rad reference step that saturates the chains)
-/// gives the same u to rounding (the PID update is exact for a piecewise-linear
-/// error) and activations within 5e-5 (measured 1.1e-5; 8.5e-4 with a 1 ms
-/// internal step). The activation error comes from the input of each lag not
-/// being linear within a sub-step, the clamp, and the T_naa/T_nad choice at
-/// the sub-step start.
+/// The default max_internal_step = 0.1 ms is converged: against 10 µs, 1 s of 1 ms
+/// communication steps with a rich input (three sines up to 4 Hz, 0.28 rad, and a
+/// 0.2 rad reference step that saturates the chains) gives the same u to the bit (the
+/// PID never depends on it) and activations within 1e-7 (measured 2.1e-10; 2.5e-8
+/// with a 1 ms bound). The bound only sizes the pieces around an event (T_na
+/// switching, N_e meeting a bound) where the exact update is refined; elsewhere the
+/// step is exact. (With the former first-order-hold sub-steps everywhere this was
+/// 1.1e-5, and 8.5e-4 with 1 ms.)
 #[test]
 fn default_internal_step_is_converged() {
     let y = |t: f64| {
@@ -604,5 +604,5 @@ fn default_internal_step_is_converged() {
             .max((a.extensor_activation - b.extensor_activation).abs());
     }
     assert!(du < 1e-9, "u differs by {du}");
-    assert!(dn < 5e-5, "activations differ by {dn}");
+    assert!(dn < 1e-7, "activations differ by {dn}");
 }

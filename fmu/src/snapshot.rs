@@ -604,15 +604,54 @@ mod tests {
 
     /// States serialized before stay readable, and the same state still gives the same
     /// bytes: the format is pinned, not just self-consistent.
+    ///
+    /// The pinned bytes were written when the controller integrated with first-order-hold
+    /// sub-steps (here of 0.25 ms, `distinct_params`); it now steps exactly
+    /// (controller/README.md, "Discretization"), so the same five steps give activations
+    /// that differ by the old sub-steps' error (measured 3.6e-6 in N_e: the D-term's
+    /// kick, an exponential with T_f = 4 ms, was taken as linear over 0.25 ms) and an
+    /// ulp-level d_filter. Everything else is the same to the bit.
     #[test]
     fn a_pinned_version_1_state_decodes_and_encodes_to_the_same_bytes() {
         let bytes = version_1_state();
         let decoded = decode(&bytes).expect("a version 1 state decodes");
         // Field by field: a parameter read into the wrong field fails here.
         assert_eq!(decoded.params, distinct_params());
-        same(&decoded, &distinct_params_state());
         assert_eq!(encode(&decoded), bytes);
-        assert_eq!(encode(&distinct_params_state()), bytes);
+
+        let stepped = distinct_params_state();
+        let (old, new) = match (&decoded.controller, &stepped.controller) {
+            (Some(a), Some(b)) => (a.state(), b.state()),
+            _ => panic!("both states hold a controller"),
+        };
+        let integrated = |s: &ControllerState| {
+            [
+                s.d_filter,
+                s.flexor.neural_excitation,
+                s.flexor.activation,
+                s.extensor.neural_excitation,
+                s.extensor.activation,
+            ]
+        };
+        let tolerances = [1e-15, 1e-5, 1e-5, 1e-5, 1e-5];
+        for ((a, b), tol) in integrated(&old)
+            .iter()
+            .zip(integrated(&new))
+            .zip(tolerances)
+        {
+            assert!((a - b).abs() <= tol, "{a} vs {b}");
+        }
+        // The rest to the bit: with the integrated values of the new stepping put in, the
+        // controller states are equal.
+        let mut old_with_new_values = old.clone();
+        old_with_new_values.d_filter = new.d_filter;
+        old_with_new_values.flexor = new.flexor;
+        old_with_new_values.extensor = new.extensor;
+        assert_eq!(old_with_new_values, new);
+        let mut without_controller = (decoded.clone(), stepped.clone());
+        without_controller.0.controller = None;
+        without_controller.1.controller = None;
+        same(&without_controller.0, &without_controller.1);
     }
 
     /// The parameter words of the pinned bytes, read at their offsets (header, machine
