@@ -274,13 +274,11 @@ pub unsafe extern "C" fn fmi2Instantiate(
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     let _ = catch_unwind(|| {
-        if let Some(instance) = handles::remove_instance(handle_of(c)) {
-            // Busy only if a call on it is running elsewhere: then nothing is logged,
-            // and that call's reference keeps the instance alive until it returns.
-            if let Ok(inst) = instance.try_lock() {
-                if inst.logger.enabled(Category::Calls) {
-                    inst.logger.log(OK, Category::Calls, "fmi2FreeInstance()");
-                }
+        // In use only if a call on it is running (another thread, or its own logger
+        // callback): then nothing is logged, and that call drops it when it returns.
+        if let Some(handles::Removed::Idle(inst)) = handles::remove_instance(handle_of(c)) {
+            if inst.logger.enabled(Category::Calls) {
+                inst.logger.log(OK, Category::Calls, "fmi2FreeInstance()");
             }
         }
     });
