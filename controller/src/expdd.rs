@@ -46,9 +46,18 @@ pub(crate) fn exp_divided_differences<const N: usize>(
             *x *= scale;
         }
     }
-    // Horner: X = I + A(I + A/2(I + … (I + A/14))).
+    // Horner: X = I + A(I + A/2(I + … (I + A/K))), with the fewest terms whose
+    // remainder (≤ ‖A‖^{K+1}/(K+1)!) is below 1e-20: K = 14 at ‖A‖ = 1/4, fewer for
+    // the short pieces of a refinement.
+    let scaled = norm * scale;
+    let mut terms = 1;
+    let mut remainder = scaled;
+    while terms < 14 && remainder > 1e-20 {
+        terms += 1;
+        remainder *= scaled / terms as f64;
+    }
     let mut x = identity::<N>();
-    for k in (1..=14).rev() {
+    for k in (1..=terms).rev() {
         let mut ax = lower_product(&a, &x);
         let inv_k = 1.0 / k as f64;
         for (i, row) in ax.iter_mut().enumerate() {

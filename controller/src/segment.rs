@@ -72,39 +72,156 @@ pub(crate) struct TimeConstants {
     pub(crate) t_nad: f64,
 }
 
+/// The divided differences of f(x) = e^{δx} one N_a time constant needs, over the
+/// poles 0 (inputs 1, τ, τ²/2), −λ = −1/T_f (the input e^{−τ/T_f}), −μ = −1/T_ne and
+/// −ν = −1/T_na. Each is the inverse Laplace transform at δ of the product of its
+/// simple poles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Differences {
+    /// f[0, −μ], f[0, 0, −μ], f[0, 0, 0, −μ]
+    zm: [f64; 3],
+    /// f[0, −μ, −ν], f[0, 0, −μ, −ν], f[0, 0, 0, −μ, −ν]
+    zmn: [f64; 3],
+    /// f[−λ, −μ]
+    lm: f64,
+    /// f[−λ, −μ, −ν]
+    lmn: f64,
+}
+
+impl Differences {
+    /// Opitz' theorem (`expdd.rs`): valid for any poles, coinciding ones included.
+    fn by_matrix_exponential(delta: f64, lf: f64, mu: f64, nu: f64) -> Differences {
+        let d = exp_divided_differences(delta, [0.0, 0.0, 0.0, -mu, -nu]);
+        let x = exp_divided_differences(delta, [-lf, -mu, -nu]);
+        Differences {
+            zm: [d[3][2], d[3][1], d[3][0]],
+            zmn: [d[4][2], d[4][1], d[4][0]],
+            lm: x[1][0],
+            lmn: x[2][0],
+        }
+    }
+
+    /// The textbook recursion f[x0..xn] = (f[x1..xn] − f[x0..xn−1])/(xn − x0), the
+    /// repeated pole 0 by its Taylor series. It divides by differences of the rates,
+    /// so it is used only when λ, μ, ν are at least `SEPARATION` apart (relative);
+    /// then every division is by a rate or a gap of that size, and the absolute error
+    /// of each coefficient stays within a few hundred ulp (checked against Opitz in
+    /// the tests). Four exponentials instead of two matrix exponentials.
+    fn closed_form(delta: f64, lf: f64, mu: f64, nu: f64) -> Differences {
+        // w = 1 − e^{−aδ} via expm1, accurate when aδ is small; differences of
+        // exponentials are taken as differences of w (e^{−bδ} − e^{−aδ} = w_a − w_b),
+        // which keeps their error relative to aδ instead of to 1.
+        let decay = |a: f64| -(-a * delta).exp_m1();
+        let (w_l, w_m, w_n) = (decay(lf), decay(mu), decay(nu));
+        // f[0, −μ] = δφ1(z), f[0, 0, −μ] = δ²φ2(z), f[0, 0, 0, −μ] = δ³φ3(z) with
+        // z = μδ and φk(z) = Σ_j (−z)^j/(j + k)!: the series below z = 1 (21 terms:
+        // truncation < 1/22! relative), else the recursion (which loses at most about
+        // a digit there).
+        let z = mu * delta;
+        let zm = if z < 1.0 {
+            // Nested: φk(z) = (1/k!)·(1 − z/(k+1)·(1 − z/(k+2)·(1 − …))).
+            let phi = |k: usize, inv_k_factorial: f64| {
+                let mut t = 1.0;
+                for j in (1..=21).rev() {
+                    t = 1.0 - z * t * RECIPROCALS[k + j];
+                }
+                t * inv_k_factorial
+            };
+            [
+                delta * phi(1, 1.0),
+                delta * delta * phi(2, 0.5),
+                delta * delta * delta * phi(3, 1.0 / 6.0),
+            ]
+        } else {
+            let f0m = w_m / mu;
+            let f00m = (delta - f0m) / mu;
+            [f0m, f00m, (0.5 * delta * delta - f00m) / mu]
+        };
+        // f[−a, −b] = (e^{−bδ} − e^{−aδ})/(a − b) = (w_a − w_b)/(a − b).
+        let pair = |wa: f64, a: f64, wb: f64, b: f64| (wa - wb) / (a - b);
+        let f_mn = pair(w_m, mu, w_n, nu);
+        // Appending the pole −ν to a set starting at 0: divide by ν.
+        let f0mn = (zm[0] - f_mn) / nu;
+        let f00mn = (zm[1] - f0mn) / nu;
+        let f000mn = (zm[2] - f00mn) / nu;
+        let lm = pair(w_l, lf, w_m, mu);
+        // f[−λ, −μ, −ν]: symmetric in its poles; divide by the widest gap. For poles
+        // −a > −b > −c (rates a < b < c): (f[−b, −c] − f[−a, −b])/(−c + a).
+        let lmn = {
+            let mut poles = [(lf, w_l), (mu, w_m), (nu, w_n)];
+            poles.sort_by(|p, q| p.0.total_cmp(&q.0));
+            let [(a, wa), (b, wb), (c, wc)] = poles;
+            (pair(wa, a, wb, b) - pair(wb, b, wc, c)) / (c - a)
+        };
+        Differences {
+            zm,
+            zmn: [f0mn, f00mn, f000mn],
+            lm,
+            lmn,
+        }
+    }
+
+    fn new(delta: f64, lf: f64, mu: f64, nu: f64) -> Differences {
+        if closed_form_applies(delta, lf, mu, nu) {
+            Differences::closed_form(delta, lf, mu, nu)
+        } else {
+            Differences::by_matrix_exponential(delta, lf, mu, nu)
+        }
+    }
+}
+
+/// 1/n for n = 0..=24 (entry 0 unused), for the φ series.
+const RECIPROCALS: [f64; 25] = {
+    let mut r = [0.0; 25];
+    let mut n = 1;
+    while n < 25 {
+        r[n] = 1.0 / n as f64;
+        n += 1;
+    }
+    r
+};
+
+/// Rates closer than this (relative) are handled by the matrix exponential.
+const SEPARATION: f64 = 0.05;
+
+/// Whether [`Differences::closed_form`] is accurate: the rates `SEPARATION` apart
+/// (its divisions by their gaps), and δ not so short that the recursion's
+/// subtractions of nearly equal terms (relative size ~ rate·δ per level) cost more
+/// than a few digits: the shortest rate·δ is at least 3e-4 (10 µs at the default
+/// T_ne). The short pieces of a refinement therefore use the matrix exponential,
+/// whose Taylor series is short there.
+fn closed_form_applies(delta: f64, lf: f64, mu: f64, nu: f64) -> bool {
+    let apart = |a: f64, b: f64| (a - b).abs() >= SEPARATION * a.max(b);
+    apart(lf, mu) && apart(lf, nu) && apart(mu, nu) && lf.min(mu).min(nu) * delta >= 3e-4
+}
+
 impl SegmentCoefficients {
     pub(crate) fn new(delta: f64, tc: &TimeConstants) -> SegmentCoefficients {
         let (lf, mu) = (1.0 / tc.t_f, 1.0 / tc.t_ne);
-        // Poles 0 (thrice: inputs 1, τ, τ²/2), −μ (the N_e lag), −ν (the N_a lag);
-        // and −λ_f (the input e^{−λ_f τ}), −μ, −ν. Entry [i][k] is the divided
-        // difference over poles k..=i, i.e. the inverse Laplace transform at δ of
-        // the product of those simple poles.
-        let poly = |nu: f64| exp_divided_differences(delta, [0.0, 0.0, 0.0, -mu, -nu]);
-        let expo = |nu: f64| exp_divided_differences(delta, [-lf, -mu, -nu]);
-        let second = |nu: f64, d: &[[f64; 5]; 5], x: &[[f64; 3]; 3]| {
+        let second = |nu: f64, d: &Differences| {
             // Lag gains μ (N_e) and ν (N_a); the input τ² = 2·(τ²/2).
-            let r0 = mu * nu * d[4][2];
+            let r0 = mu * nu * d.zmn[0];
             SecondLag {
                 q0: -(-nu * delta).exp_m1(),
                 r0,
-                r1: mu * nu * d[4][1],
-                r2: 2.0 * mu * nu * d[4][0],
-                rf: mu * nu * x[2][0] - r0,
+                r1: mu * nu * d.zmn[1],
+                r2: 2.0 * mu * nu * d.zmn[2],
+                rf: mu * nu * d.lmn - r0,
             }
         };
         let (nu_a, nu_d) = (1.0 / tc.t_naa, 1.0 / tc.t_nad);
-        let (d, x) = (poly(nu_a), expo(nu_a));
-        let activating = second(nu_a, &d, &x);
-        let deactivating = second(nu_d, &poly(nu_d), &expo(nu_d));
-        // The N_e entries (rows 3 and 1) do not involve ν.
-        let p0 = mu * d[3][2];
+        let d = Differences::new(delta, lf, mu, nu_a);
+        let activating = second(nu_a, &d);
+        let deactivating = second(nu_d, &Differences::new(delta, lf, mu, nu_d));
+        // The N_e coefficients do not involve ν.
+        let p0 = mu * d.zm[0];
         SegmentCoefficients {
             delta,
             lag_f: Lag::new(delta, tc.t_f),
             p0,
-            p1: mu * d[3][1],
-            p2: 2.0 * mu * d[3][0],
-            pf: mu * x[1][0] - p0,
+            p1: mu * d.zm[1],
+            p2: 2.0 * mu * d.zm[2],
+            pf: mu * d.lm - p0,
             activating,
             deactivating,
             substep_lags: None,
@@ -298,6 +415,73 @@ mod tests {
                     second.rf
                 );
                 assert!((second.q0 - (1.0 - (-delta / t_na).exp())).abs() < 1e-15);
+            }
+        }
+    }
+
+    /// The closed-form recursion and the matrix exponential are two independent
+    /// derivations of the same divided differences. They agree, relative to the
+    /// coefficients' scale (1 for the weights of constants, δ and δ² for those of τ
+    /// and τ²: an excitation change of 1 over the segment through any one input term),
+    /// to 1e-10 for the default poles and random well-separated ones, over step lengths
+    /// from 1 ns to 1 s wherever the recursion is chosen (rate·δ ≥ 3e-4; the deepest
+    /// coefficient loses about a digit per factor 10 below that, measured 5e-12 at
+    /// rate·δ = 4e-3). Everything but that deepest one agrees to 1e-13.
+    #[test]
+    fn closed_form_matches_the_matrix_exponential() {
+        let mut seed: u64 = 99;
+        let mut unit = move || {
+            seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = seed;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^= z >> 31;
+            (z >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut sets = vec![
+            (1.0 / TC.t_f, 1.0 / TC.t_ne, 1.0 / TC.t_naa),
+            (1.0 / TC.t_f, 1.0 / TC.t_ne, 1.0 / TC.t_nad),
+        ];
+        while sets.len() < 40 {
+            // Time constants 1 ms … 1 s, log-uniform.
+            let mut rate = || 10f64.powf(3.0 * unit());
+            let (l, m, n) = (rate(), rate(), rate());
+            let apart = |a: f64, b: f64| (a - b).abs() >= SEPARATION * a.max(b);
+            if apart(l, m) && apart(l, n) && apart(m, n) {
+                sets.push((l, m, n));
+            }
+        }
+        for (l, m, n) in sets {
+            for delta in [1e-9, 1e-6, 1e-4, 1e-3, 3.7e-3, 0.05, 1.0] {
+                if !closed_form_applies(delta, l, m, n) {
+                    continue;
+                }
+                let a = Differences::closed_form(delta, l, m, n);
+                let b = Differences::by_matrix_exponential(delta, l, m, n);
+                // Scales: the N_e coefficients are μ·f, the N_a ones μν·f.
+                let pairs = [
+                    (m * a.zm[0], m * b.zm[0]),
+                    (m * a.zm[1], m * b.zm[1]),
+                    (m * a.zm[2], m * b.zm[2]),
+                    (m * a.lm, m * b.lm),
+                    (m * n * a.zmn[0], m * n * b.zmn[0]),
+                    (m * n * a.zmn[1], m * n * b.zmn[1]),
+                    (m * n * a.zmn[2], m * n * b.zmn[2]),
+                    (m * n * a.lmn, m * n * b.lmn),
+                ];
+                for (i, (x, y)) in pairs.into_iter().enumerate() {
+                    // Coefficients of τ and τ² carry units s and s²: scale by δ.
+                    let scale = match i {
+                        1 | 5 => delta.max(1e-300),
+                        2 | 6 => (delta * delta).max(1e-300),
+                        _ => 1.0,
+                    };
+                    let tolerance = if i == 6 { 1e-10 } else { 1e-13 };
+                    assert!(
+                        (x - y).abs() <= tolerance * scale.max(x.abs().max(y.abs())),
+                        "poles {l} {m} {n}, δ={delta}, #{i}: {x} vs {y}"
+                    );
+                }
             }
         }
     }
