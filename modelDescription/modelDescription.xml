@@ -173,7 +173,7 @@
     </ScalarVariable>
     <!-- 22 -->
     <ScalarVariable name="max_internal_step" valueReference="113" causality="parameter" variability="fixed" initial="exact"
-      description="Largest internal integration step of the controller; a communication step is cut into equal sub-steps no longer than this">
+      description="Largest piece into which the controller cuts a stretch where an activation switches time constant or meets a bound (refined twice more by 10); elsewhere a step is integrated exactly">
       <Real unit="s" displayUnit="ms" start="0.0001"/>
     </ScalarVariable>
   </ModelVariables>

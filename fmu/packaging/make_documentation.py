@@ -33,9 +33,11 @@ N<sub>a</sub> &isin; [a<sub>min</sub>, 1]. The outputs are N<sub>a,f</sub> and N
 <li><b>Initial state</b>: at rest at the reference (zero integral and D state), both chains at the
 steady state of their co-contraction input, so a model at its reference does not twitch at t = 0.</li>
 </ol>
-<p>Numerics: each communication step is cut into equal internal steps of at most
-<code>max_internal_step</code>; the first-order filters are discretized exactly, so results hardly
-depend on the master's step size, which may vary from step to step.</p>
+<p>Numerics: each communication step is cut where the delayed angle has a kink (at the
+delay line's samples); between kinks the filters are solved in closed form. Only where an activation
+switches between T<sub>naa</sub> and T<sub>nad</sub> or N<sub>e</sub> meets a bound is the stretch refined,
+into pieces of at most <code>max_internal_step</code> and then of a tenth and a hundredth of that. So
+results hardly depend on the master's step size, which may vary from step to step.</p>
 <p><b>Loop gain.</b> For small u both groups move (flexors up by u/M<sub>f</sub>, extensors down by
 u/M<sub>e</sub>), so the net moment change is about 2u. With the 34 ms delay and the activation lags, an
 inertia driven by ideal torque actuators is unstable with the default gains; a plant needs the
@@ -57,7 +59,7 @@ flexion moment at 100&deg;, extension at 90&deg;), paper text.</li>
 &asymp; 0.0281 so that the two co-contraction moments cancel (the paper computed 2.9 % from its own
 capacities at 88&deg;).</li>
 <li>Reference and initial angle 88&deg;: the paper's initial posture.</li>
-<li>max_internal_step 0.1 ms: a fiftieth of the fastest time constant (project choice).</li>
+<li>max_internal_step 0.1 ms: a fiftieth of the fastest time constant, the first refinement level around a switch (project choice).</li>
 </ul>
 """
 

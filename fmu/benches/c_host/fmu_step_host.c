@@ -54,9 +54,9 @@ static void *symbol(void *lib, const char *name) {
     return f;
 }
 
-static double now(void) {
+static double clock_s(clockid_t id) {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(id, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -92,7 +92,7 @@ int main(int argc, char **argv) {
 
     const fmi2ValueReference in_vr[2] = {0, 1};
     const fmi2ValueReference out_vr[6] = {2, 3, 4, 5, 6, 7};
-    double best = INFINITY, checksum = 0.0;
+    double best = INFINITY, best_cpu = INFINITY, checksum = 0.0;
     for (int run = 0; run < runs; run++) {
         fmi2CallbackFunctions cb = {0};
         fmi2Component c = instantiate("c_host", 1, argv[2], NULL, &cb, 0, 0);
@@ -106,7 +106,7 @@ int main(int argc, char **argv) {
         }
         double out[6], in[2];
         in[1] = theta0;
-        double t0 = now();
+        double t0 = clock_s(CLOCK_MONOTONIC), c0 = clock_s(CLOCK_THREAD_CPUTIME_ID);
         for (long k = 0; k < steps; k++) {
             in[0] = angle[k % PERIOD];
             /* t = k*h, as a master without drift computes it. */
@@ -118,12 +118,15 @@ int main(int argc, char **argv) {
             }
             checksum += out[0];
         }
-        double ns = (now() - t0) / (double)steps * 1e9;
-        printf("run %d: %.1f ns per step\n", run + 1, ns);
+        double cpu = (clock_s(CLOCK_THREAD_CPUTIME_ID) - c0) / (double)steps * 1e9;
+        double ns = (clock_s(CLOCK_MONOTONIC) - t0) / (double)steps * 1e9;
+        printf("run %d: %.1f ns per step (wall), %.1f ns (thread CPU)\n", run + 1, ns, cpu);
         if (ns < best) best = ns;
+        if (cpu < best_cpu) best_cpu = cpu;
         free_instance(c);
     }
-    printf("best of %d: %.1f ns per step (SetReal 2 + DoStep 1 ms + GetReal 6), checksum %.17g\n",
-           runs, best, checksum);
+    printf("best of %d: %.1f ns per step wall, %.1f ns thread CPU "
+           "(SetReal 2 + DoStep 1 ms + GetReal 6), checksum %.17g\n",
+           runs, best, best_cpu, checksum);
     return 0;
 }
