@@ -5,8 +5,8 @@
 #   scripts/bench_fmu_c_host.sh [LIBRARY.so] [steps] [runs]
 #
 # Default library: the one packed in dist/NeuromuscularController.fmu (build it with
-# scripts/build_fmu.sh), unpacked to a temporary directory. Needs gcc and unzip-free
-# Python 3 (zipfile) only for the unpacking.
+# scripts/build_fmu.sh), unpacked to a temporary directory. Needs gcc, and a Python 3
+# (the project's .venv if present, else python3; only its zipfile module) to unpack.
 set -euo pipefail
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)

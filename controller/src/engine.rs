@@ -10,7 +10,8 @@ use crate::pid::{moment_demand, Pid};
 use crate::segment::{advance_exact, Excitation, SegmentCoefficients, TimeConstants};
 use crate::split::split_moment_demand;
 
-/// Upper bound on the internal sub-steps of one [`Controller::do_step`] call.
+/// Upper bound on h / max_internal_step for one [`Controller::do_step`] call: the
+/// most pieces a refinement around an event may cut a segment into.
 ///
 /// Guards the host against a call that would run (practically) forever, e.g.
 /// h = 1e9 s; with the default internal step it allows h up to 1e4 s per call.
@@ -243,7 +244,7 @@ fn refine(
         } else {
             m.at(tau0 + piece, decay_end)
         };
-        let sub = m.from(tau0, decay_start, m_start, m_end);
+        let sub = m.shifted(tau0, decay_start, m_start, m_end);
         let k = cache.get(piece, tc);
         if !advance_exact(chain, &sub, k, p.a_min) {
             if level < REFINEMENT_LEVELS {

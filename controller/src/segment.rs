@@ -260,7 +260,7 @@ impl Excitation {
     /// m(τ0) + (c1 + 2·c2·τ0)·x + c2·x² + cf·e^{−τ0/T_f}·(e^{−x/T_f} − 1), ending
     /// (for the callers' piece) at `m_end`.
     #[inline]
-    pub(crate) fn from(&self, tau0: f64, decay_f: f64, m0: f64, m_end: f64) -> Excitation {
+    pub(crate) fn shifted(&self, tau0: f64, decay_f: f64, m0: f64, m_end: f64) -> Excitation {
         Excitation {
             m0,
             m_end,
