@@ -4,7 +4,7 @@
 //! The closed loop of a scenario is run through `scenario::closed_loop::run_with`
 //! — the function `armsim run` uses, rigid or deformable lower arm, revolute or
 //! contact elbow, FMU or in-process controller — with the parameters being fitted
-//! set by name ([`params`]); the objective is the RMS angle error over a window of the
+//! set by name ([`crate::scenario::parameters`], shared with `armsim sweep`); the objective is the RMS angle error over a window of the
 //! trace ([`objective`]), minimised by argmin's Nelder–Mead inside the bounds (a
 //! reflecting transform, [`objective`]); the uncertainty of each parameter comes from
 //! the curvature of the sum of squares at the optimum ([`uncertainty`]). The files
@@ -12,7 +12,6 @@
 
 pub mod objective;
 pub mod output;
-pub mod params;
 pub mod uncertainty;
 
 use std::path::Path;
@@ -21,8 +20,8 @@ use std::time::Instant;
 use argmin::core::{Executor, State, TerminationReason};
 use argmin::solver::neldermead::NelderMead;
 
+pub use crate::scenario::parameters::{lookup, Parameter, PARAMETERS};
 pub use objective::{Bounded, Evaluation, Evaluator, Measured, Phase, Problem, Response};
-pub use params::{lookup, FitParameter, FIT_PARAMETERS};
 pub use uncertainty::{ParameterUncertainty, Uncertainty, IDENTIFIABLE_RELATIVE_SD};
 
 /// The optimizer's settings (docs/fit.md).

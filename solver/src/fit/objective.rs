@@ -23,14 +23,14 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use super::params::FitParameter;
 use crate::arm::ArmModel;
 use crate::scenario::closed_loop::{self, ClosedLoopOptions, ClosedLoopScenario};
+use crate::scenario::parameters::Parameter;
 
 /// A parameter with its bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bounded {
-    pub param: FitParameter,
+    pub param: Parameter,
     pub lo: f64,
     pub hi: f64,
 }

@@ -28,6 +28,7 @@ pub mod closed_loop;
 mod isokinetic;
 mod isometric;
 pub mod oscillation;
+pub mod parameters;
 mod passive;
 mod prescribed;
 pub mod profile;

@@ -23,7 +23,7 @@ pub(crate) struct FitArgs {
     #[arg(long, value_name = "FILE.csv")]
     trace: PathBuf,
     /// The parameters to fit, e.g. `kp,kd`: kp, ki, kd, extensor_cocontraction,
-    /// elbow_damping, t_de, t_f, t_ne, t_naa, t_nad.
+    /// elbow_damping, pulse_peak_n, pulse_duration_s, t_de, t_f, t_ne, t_naa, t_nad.
     #[arg(long, value_name = "NAMES")]
     params: String,
     /// Bounds instead of the defaults (docs/fit.md), e.g. `kp=0:60,kd=0:10`.
@@ -167,6 +167,11 @@ fn scenario(text: &str) -> Result<(ClosedLoopScenario, String), String> {
 pub(crate) fn cmd_fit(arm: &ArmModel, args: &FitArgs) -> Result<(), String> {
     let (bounds, start) = parameters(args)?;
     let (mut sc, scenario_name) = scenario(&args.scenario)?;
+    for b in &bounds {
+        b.param
+            .check_applies(&sc)
+            .map_err(|e| format!("--params: {e}"))?;
+    }
     if !(args.dt.is_finite() && args.dt > 0.0 && args.dt <= 1e-3) {
         return Err(format!("--dt {}: must be in (0, 1e-3] s", args.dt));
     }

@@ -1,9 +1,18 @@
-//! The parameters a fit can identify, by name, and how each one reaches the closed
-//! loop: the scenario's own fields (the gains, the extensor co-contraction, the elbow
-//! damper) are set on a copy of the [`ClosedLoopScenario`]; the controller's time
-//! constants and delay are set on the [`controller::Params`] that
+//! The closed-loop parameters by name, shared by `armsim fit` (the ones it
+//! identifies, docs/fit.md) and `armsim sweep` (the ones it varies, docs/sweeps.md),
+//! so the two commands mean the same thing by `kp` or `t_de`, and how each one
+//! reaches the closed loop: the scenario's own fields (the gains, the extensor
+//! co-contraction, the elbow damper, the rig's pulse) are set on a copy of the
+//! [`ClosedLoopScenario`]; the controller's time constants and delay are set on the
+//! [`controller::Params`] that
 //! [`closed_loop::run_with`](crate::scenario::closed_loop::run_with) passes through
 //! its `adjust` hook. Either way the run is the one `armsim run` makes.
+//!
+//! Not here: the muscles' σ_max and the other material constants. They are the
+//! arm's data (`solver/data/arm.json`), from which the arm also derives the
+//! capacities M_f and M_e the controller scales by; varying them means another
+//! [`ArmModel`](crate::arm::ArmModel) per point (`armsim --arm FILE`), not a field
+//! of the scenario.
 //!
 //! The scenario's fields go through the scenario rather than the controller's
 //! parameters because the arm derives more from them: c_e also sets the balanced
@@ -20,18 +29,21 @@ enum Target {
     Kd,
     ExtensorCocontraction,
     ElbowDamping,
+    PulsePeak,
+    PulseDuration,
     /// A field of `controller::Params`, by its name in `controller::PARAMETERS`.
     Controller(&'static str),
 }
 
-/// One parameter a fit can identify.
+/// One closed-loop parameter, by name.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FitParameter {
-    /// Its name on the command line and in `fit.json`.
+pub struct Parameter {
+    /// Its name on the command line, in `fit.json`, in a study file and as a
+    /// column of `sweep.csv`.
     pub name: &'static str,
     /// Unit, for messages and the docs.
     pub unit: &'static str,
-    /// The bounds used when `--bounds` does not name it.
+    /// The bounds a fit uses when `--bounds` does not name it.
     pub default_bounds: (f64, f64),
     /// The smallest value the model accepts (inclusive unless `lower_open`): a bound
     /// below it is refused by name.
@@ -51,8 +63,8 @@ const fn p(
     lower_open: bool,
     max: Option<f64>,
     target: Target,
-) -> FitParameter {
-    FitParameter {
+) -> Parameter {
+    Parameter {
         name,
         unit,
         default_bounds,
@@ -63,10 +75,10 @@ const fn p(
     }
 }
 
-/// Every parameter a fit can identify. The default bounds span the values of
-/// Table 3 (kp up to 34, ki up to 97, kd up to 5.3) and Table 2 (time constants
-/// 4.4–35 ms, delay 34 ms) with room on either side.
-pub const FIT_PARAMETERS: [FitParameter; 10] = [
+/// Every parameter. The default bounds span the values of Table 3 (kp up to 34, ki
+/// up to 97, kd up to 5.3), Table 2 (time constants 4.4–35 ms, delay 34 ms) and the
+/// rig (a 15 N, 80 ms pulse, docs/model.md §6) with room on either side.
+pub const PARAMETERS: [Parameter; 12] = [
     p("kp", "N m/rad", (0.0, 100.0), 0.0, false, None, Target::Kp),
     p(
         "ki",
@@ -95,6 +107,25 @@ pub const FIT_PARAMETERS: [FitParameter; 10] = [
         false,
         None,
         Target::ElbowDamping,
+    ),
+    // The rig's pulse (pulse loads only): a negative peak pushes the other way.
+    p(
+        "pulse_peak_n",
+        "N",
+        (0.0, 50.0),
+        f64::NEG_INFINITY,
+        false,
+        None,
+        Target::PulsePeak,
+    ),
+    p(
+        "pulse_duration_s",
+        "s",
+        (0.01, 0.5),
+        0.0,
+        true,
+        None,
+        Target::PulseDuration,
     ),
     p(
         "t_de",
@@ -145,7 +176,7 @@ pub const FIT_PARAMETERS: [FitParameter; 10] = [
 
 /// The names, for messages: "kp, ki, kd, ...".
 pub fn known_names() -> String {
-    FIT_PARAMETERS
+    PARAMETERS
         .iter()
         .map(|p| p.name)
         .collect::<Vec<_>>()
@@ -153,20 +184,20 @@ pub fn known_names() -> String {
 }
 
 /// The parameter called `name`; the error names it and lists the known ones.
-pub fn lookup(name: &str) -> Result<FitParameter, String> {
-    FIT_PARAMETERS
+pub fn lookup(name: &str) -> Result<Parameter, String> {
+    PARAMETERS
         .iter()
         .find(|p| p.name == name)
         .copied()
         .ok_or_else(|| {
             format!(
-                "unknown parameter {name:?}: a fit can identify {}",
+                "unknown parameter {name:?}: the closed-loop parameters are {}",
                 known_names()
             )
         })
 }
 
-impl FitParameter {
+impl Parameter {
     /// Checks bounds `lo:hi` against the model's domain; the message names the
     /// parameter.
     pub fn check_bounds(&self, lo: f64, hi: f64) -> Result<(), String> {
@@ -194,6 +225,41 @@ impl FitParameter {
         Ok(())
     }
 
+    /// Checks one value against the model's domain (a sweep's values); the message
+    /// names the parameter.
+    pub fn check_value(&self, v: f64) -> Result<(), String> {
+        let name = self.name;
+        if !v.is_finite() {
+            return Err(format!("{name} = {v}: must be finite"));
+        }
+        if v < self.min || (self.lower_open && v <= self.min) {
+            let rel = if self.lower_open { ">" } else { ">=" };
+            return Err(format!(
+                "{name} = {v}: {name} must be {rel} {} ({})",
+                self.min, self.unit
+            ));
+        }
+        if let Some(max) = self.max {
+            if v > max {
+                return Err(format!("{name} = {v}: {name} must be <= {max}"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether the parameter means anything for this scenario: the pulse's only
+    /// with the rig's pulse (under gravity it would be silently ignored).
+    pub fn check_applies(&self, s: &ClosedLoopScenario) -> Result<(), String> {
+        let pulse = matches!(self.target, Target::PulsePeak | Target::PulseDuration);
+        if pulse && s.load != crate::scenario::ClosedLoopLoad::Pulse {
+            return Err(format!(
+                "{}: the scenario's load is gravity, which has no pulse",
+                self.name
+            ));
+        }
+        Ok(())
+    }
+
     /// This parameter's value in the scenario and controller parameters a run would
     /// use (the start of a fit, when not given).
     pub fn get(&self, s: &ClosedLoopScenario, c: &controller::Params) -> f64 {
@@ -203,24 +269,28 @@ impl FitParameter {
             Target::Kd => s.gains.kd,
             Target::ExtensorCocontraction => s.extensor_cocontraction,
             Target::ElbowDamping => s.elbow_damping_nms_per_rad,
+            Target::PulsePeak => s.pulse_peak_n,
+            Target::PulseDuration => s.pulse_duration_s,
             Target::Controller(field) => controller_field(field).get(c),
         }
     }
 
     /// Sets the parameter on the scenario (scenario fields).
-    pub(crate) fn set_on_scenario(&self, s: &mut ClosedLoopScenario, value: f64) {
+    pub fn set_on_scenario(&self, s: &mut ClosedLoopScenario, value: f64) {
         match self.target {
             Target::Kp => s.gains.kp = value,
             Target::Ki => s.gains.ki = value,
             Target::Kd => s.gains.kd = value,
             Target::ExtensorCocontraction => s.extensor_cocontraction = value,
             Target::ElbowDamping => s.elbow_damping_nms_per_rad = value,
+            Target::PulsePeak => s.pulse_peak_n = value,
+            Target::PulseDuration => s.pulse_duration_s = value,
             Target::Controller(_) => {}
         }
     }
 
     /// Sets the parameter on the controller's parameters (controller fields).
-    pub(crate) fn set_on_controller(&self, c: &mut controller::Params, value: f64) {
+    pub fn set_on_controller(&self, c: &mut controller::Params, value: f64) {
         if let Target::Controller(field) = self.target {
             controller_field(field).set(c, value);
         }
@@ -231,7 +301,7 @@ fn controller_field(name: &str) -> controller::Parameter {
     *controller::PARAMETERS
         .iter()
         .find(|p| p.name == name)
-        .expect("FIT_PARAMETERS names fields of controller::PARAMETERS")
+        .expect("PARAMETERS names fields of controller::PARAMETERS")
 }
 
 #[cfg(test)]
@@ -240,8 +310,8 @@ mod tests {
 
     #[test]
     fn every_controller_target_is_a_controller_parameter() {
-        // A typo in FIT_PARAMETERS would only panic when that parameter is fitted.
-        for fp in FIT_PARAMETERS {
+        // A typo in PARAMETERS would only panic when that parameter is fitted.
+        for fp in PARAMETERS {
             if let Target::Controller(field) = fp.target {
                 assert!(controller::PARAMETERS.iter().any(|p| p.name == field));
             }
@@ -259,15 +329,29 @@ mod tests {
         assert!(kp.check_bounds(5.0, 5.0).unwrap_err().contains("below"));
         let tf = lookup("t_f").unwrap();
         assert!(tf.check_bounds(0.0, 0.01).unwrap_err().contains("> 0"));
+        assert!(tf.check_value(0.0).unwrap_err().contains("> 0"));
+        tf.check_value(0.01).unwrap();
+        assert!(kp.check_value(-0.5).unwrap_err().contains(">= 0"));
+        assert!(kp.check_value(f64::NAN).unwrap_err().contains("finite"));
         let ce = lookup("extensor_cocontraction").unwrap();
         assert!(ce.check_bounds(0.0, 2.0).unwrap_err().contains("<= 1"));
+        assert!(ce.check_value(1.5).unwrap_err().contains("<= 1"));
+        // Simulation 27 is the gravity load: no pulse to size.
+        let gravity = ClosedLoopScenario::table3(27).unwrap();
+        let peak = lookup("pulse_peak_n").unwrap();
+        assert!(peak
+            .check_applies(&gravity)
+            .unwrap_err()
+            .contains("gravity"));
+        peak.check_applies(&ClosedLoopScenario::table3(32).unwrap())
+            .unwrap();
     }
 
     #[test]
     fn setting_a_parameter_reaches_the_run_and_reads_back() {
         let mut s = ClosedLoopScenario::table3(32).unwrap();
         let mut c = controller::Params::default();
-        for (i, fp) in FIT_PARAMETERS.iter().enumerate() {
+        for (i, fp) in PARAMETERS.iter().enumerate() {
             let v = 0.001 * (i + 1) as f64;
             fp.set_on_scenario(&mut s, v);
             fp.set_on_controller(&mut c, v);
