@@ -11,3 +11,4 @@ pub mod fit;
 pub mod io;
 pub mod report;
 pub mod scenario;
+pub mod sweep;

@@ -21,6 +21,9 @@ pub struct Series {
     /// with miters, which on a noisy series (a measured trace, a residual) shoot
     /// spikes far beyond the data, even out of the panel.
     pub thin: bool,
+    /// Draw each point as a dot, without a line: a scatter (points in no order,
+    /// e.g. a Latin hypercube's).
+    pub markers: bool,
 }
 
 impl Series {
@@ -29,12 +32,21 @@ impl Series {
             name: name.into(),
             points,
             thin: false,
+            markers: false,
         }
     }
 
     /// The same series drawn 1 px wide (see [`Series::thin`]).
     pub fn thin(self) -> Series {
         Series { thin: true, ..self }
+    }
+
+    /// The same series drawn as dots (see [`Series::markers`]).
+    pub fn markers(self) -> Series {
+        Series {
+            markers: true,
+            ..self
+        }
     }
 }
 
@@ -184,14 +196,17 @@ fn draw_panel<DB: DrawingBackend>(
     for (i, s) in p.series.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
         let width = if s.thin { 1 } else { 2 };
-        chart
-            .draw_series(LineSeries::new(
-                s.points
-                    .iter()
-                    .cloned()
-                    .filter(|q| q.0.is_finite() && q.1.is_finite()),
-                color.stroke_width(width),
-            ))
+        let finite = s
+            .points
+            .iter()
+            .cloned()
+            .filter(|q| q.0.is_finite() && q.1.is_finite());
+        let drawn = if s.markers {
+            chart.draw_series(finite.map(|q| Circle::new(q, 4, color.filled())))
+        } else {
+            chart.draw_series(LineSeries::new(finite, color.stroke_width(width)))
+        };
+        drawn
             .map_err(|e| e.to_string())?
             .label(&s.name)
             .legend(move |(x, y)| {

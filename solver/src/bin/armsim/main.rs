@@ -3,7 +3,7 @@
 //! stderr (`armsim: ...`) and a non-zero exit code.
 //!
 //! One file per command: `model.rs`, `run.rs`, `matrix.rs`, `bench.rs`, `simulate.rs`,
-//! `oscillate.rs`, `compare.rs`, `fit.rs`; `args.rs` holds the argument groups they share.
+//! `oscillate.rs`, `compare.rs`, `fit.rs`, `sweep.rs`; `args.rs` holds the argument groups they share.
 
 mod args;
 mod bench;
@@ -15,6 +15,7 @@ mod model;
 mod oscillate;
 mod run;
 mod simulate;
+mod sweep;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -32,6 +33,7 @@ use model::model_json;
 use oscillate::{cmd_oscillate, OscillateArgs};
 use run::cmd_run;
 use simulate::{cmd_simulate, SimulateArgs};
+use sweep::{cmd_sweep, SweepArgs};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -114,6 +116,11 @@ enum Command {
     /// trace determines it. Writes <out>/fit.json, fit.png, iterations.csv
     /// (docs/fit.md).
     Fit(FitArgs),
+    /// Run a closed-loop scenario at every point of a grid or a Latin hypercube over
+    /// named parameters (the names of `fit`), in parallel: <out>/sweep.csv (one row
+    /// per point: its values, peak, final angle, RMS error, or its error) and
+    /// sweep.png (docs/sweeps.md).
+    Sweep(SweepArgs),
 }
 
 fn load_arm(path: Option<&Path>) -> Result<ArmModel, String> {
@@ -145,6 +152,7 @@ fn main() -> ExitCode {
             } => cmd_matrix(&arm, sims, *jobs, *quiet, *resume, common),
             Command::Oscillate(args) => cmd_oscillate(&arm, args),
             Command::Fit(args) => cmd_fit(&arm, args),
+            Command::Sweep(args) => cmd_sweep(&arm, args),
             Command::Simulate(_) | Command::Compare(_) => unreachable!("handled above"),
         }),
     };
