@@ -212,25 +212,6 @@ def _repack(src, dst, edit_xml):
 # --------------------------------------------------------------------------- fixtures
 
 @pytest.fixture(scope="session")
-def armsim():
-    """The armsim binary: $ARMSIM, else the release build of the workspace."""
-    if os.environ.get("ARMSIM"):
-        exe = pathlib.Path(os.environ["ARMSIM"])
-        if not exe.is_absolute():
-            exe = ROOT / exe
-    else:
-        target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-        if not target.is_absolute():
-            target = ROOT / target
-        subprocess.run(["cargo", "build", "--release", "-p", "solver", "--bin", "armsim"], check=True, cwd=ROOT)
-        exe = target / "release" / "armsim"
-    if not exe.is_file():
-        pytest.fail(f"armsim not found at {exe}: build it with `cargo build --release -p solver --bin armsim` "
-                    "(scripts/test.sh does) or point $ARMSIM at it")
-    return exe
-
-
-@pytest.fixture(scope="session")
 def controller_fmu():
     """dist/NeuromuscularController.fmu as packaged (not rebuilt here)."""
     if not FMU_PATH.is_file():
