@@ -184,6 +184,13 @@ fn run_figures(dir: &Path) -> (f64, f64, f64, f64, bool) {
     )
 }
 
+/// summary.json's `stopped_at_s`, if the run stopped early.
+fn stopped_at(dir: &Path) -> Option<f64> {
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    summary["stopped_at_s"].as_f64()
+}
+
 /// Runs `study` with `armsim sweep`, and each point with `armsim run` on a scenario
 /// file made here (`base` with the point's kp and pulse_peak_n written into it,
 /// run to `stop`), and checks that each row holds that run's figures. The rows.
@@ -219,6 +226,11 @@ fn check_against_runs(
             "time_of_peak_s",
             "final_angle_deg",
             "rms_error_deg",
+            "stability",
+            "amplitude_deg",
+            "amplitude_ratio",
+            "period_s",
+            "diverged_at_s",
             "complete",
             "error"
         ]
@@ -245,6 +257,7 @@ fn check_against_runs(
             runs.to_str().unwrap(),
         ]);
         let (peak, t_peak, last, rms, complete) = run_figures(&runs.join(&name));
+        let stopped_at = stopped_at(&runs.join(&name));
         // A run that diverged exits non-zero and still writes its history.
         assert_eq!(o.status.success(), complete, "point {k}");
         let num = |c: usize| row[c].parse::<f64>().unwrap();
@@ -257,7 +270,15 @@ fn check_against_runs(
             "point {k} rms {} vs {rms}",
             num(6)
         );
-        assert_eq!(row[7], complete.to_string(), "point {k}");
+        assert_eq!(row[12], complete.to_string(), "point {k}");
+        // A run stopped early is `diverged` at the time its summary gives.
+        match stopped_at {
+            Some(t) => assert_eq!((row[7].as_str(), num(11)), ("diverged", t), "point {k}"),
+            None => assert!(
+                ["stable", "limit_cycle"].contains(&row[7].as_str()) && row[11].is_empty(),
+                "point {k}: {row:?}"
+            ),
+        }
     }
     let _ = std::fs::remove_dir_all(&d);
     rows
@@ -271,7 +292,7 @@ fn sweep_rows_equal_separate_runs_of_the_points() {
     let base = ClosedLoopScenario::table3(32).unwrap();
     let rows = check_against_runs("equal", &base, &points, &study, "0.4");
     for r in rows {
-        assert_eq!((r[7].as_str(), r[8].as_str()), ("true", ""));
+        assert_eq!((r[12].as_str(), r[13].as_str()), ("true", ""));
     }
 }
 
@@ -288,12 +309,12 @@ fn a_failing_point_is_a_row_with_its_error() {
     let study = json!({"scenario": base,
         "grid": [{"name": "kp", "values": [20, 1000]}, {"name": "pulse_peak_n", "values": [15]}]});
     let rows = check_against_runs("fail", &base, &points, &study, "0.6");
-    assert_eq!((rows[0][7].as_str(), rows[0][8].as_str()), ("true", ""));
-    assert_eq!(rows[1][7], "false");
+    assert_eq!((rows[0][12].as_str(), rows[0][13].as_str()), ("true", ""));
+    assert_eq!(rows[1][12], "false");
     assert!(
-        rows[1][8].contains("the elbow angle diverged") && rows[1][8].contains("kp 1000"),
+        rows[1][13].contains("the elbow angle diverged") && rows[1][13].contains("kp 1000"),
         "{}",
-        rows[1][8]
+        rows[1][13]
     );
 }
 
@@ -319,9 +340,10 @@ fn a_point_that_cannot_be_run_has_its_error_and_no_figures() {
     let (_, rows) = read_csv(&out.join("sweep.csv"));
     assert_eq!(rows.len(), 2);
     for r in &rows {
-        assert_eq!(&r[2..6], ["", "", "", ""], "{r:?}");
-        assert_eq!(r[6], "false");
-        assert!(r[7].contains("missing.fmu"), "{r:?}");
+        // The four figures and the five of the stability class.
+        assert!(r[2..11].iter().all(String::is_empty), "{r:?}");
+        assert_eq!(r[11], "false");
+        assert!(r[12].contains("missing.fmu"), "{r:?}");
     }
     // No point completed: no plot.
     assert!(!out.join("sweep.png").exists());

@@ -8,11 +8,13 @@
 //! `scenario::closed_loop::run_with`, the function `armsim run` calls, with the
 //! point's values set the way a fit sets them ([`run`]); points run in parallel
 //! (rayon) and come back in point order. `sweep.csv` and `sweep.png` are written
-//! by [`output`].
+//! by [`output`]; each run's trace is classified for a stability map
+//! ([`stability`]).
 
 pub mod design;
 pub mod output;
 pub mod run;
+pub mod stability;
 pub mod study;
 
 pub use design::{grid, latin_hypercube, SplitMix64};

@@ -1,5 +1,5 @@
-//! `sweep.csv` (one row per point, keyed by `point`) and `sweep.png`, written
-//! atomically (`crate::io`).
+//! `sweep.csv` (one row per point, keyed by `point`), `sweep.png` and
+//! `stability_map.png`, written atomically (`crate::io`).
 //!
 //! The rows are in point order and hold only what the point's run determines (no
 //! wall times), so the same study gives the same bytes however its points were
@@ -10,13 +10,14 @@ use std::io::Write;
 use std::path::Path;
 
 use super::run::{extreme_keys, PointResult};
+use super::stability::Class;
 use super::study::{Design, Study};
 use crate::io::atomic::AtomicFile;
 use crate::io::csv::{CsvWriter, Field};
 use crate::report::plot::{self, Plot, Series};
 
-/// The header of `sweep.csv`: `point`, the parameters, the figures, `complete`,
-/// `error`.
+/// The header of `sweep.csv`: `point`, the parameters, the figures, the stability
+/// class and its figures, `complete`, `error`.
 pub fn header(study: &Study) -> Vec<String> {
     let (peak, time) = extreme_keys(study.scenario.load);
     let mut h = vec!["point".to_string()];
@@ -27,6 +28,11 @@ pub fn header(study: &Study) -> Vec<String> {
             time,
             "final_angle_deg",
             "rms_error_deg",
+            "stability",
+            "amplitude_deg",
+            "amplitude_ratio",
+            "period_s",
+            "diverged_at_s",
             "complete",
             "error",
         ]
@@ -53,6 +59,19 @@ pub fn write_csv<W: Write>(out: W, study: &Study, rows: &[PointResult]) -> std::
             ),
             // A run that could not be made has no figures: empty fields.
             None => fields.extend([Field::Text(""); 4]),
+        }
+        match &r.stability {
+            Some(st) => {
+                let opt = |v: Option<f64>| v.map_or(Field::Text(""), Field::Real);
+                fields.extend([
+                    Field::Text(st.class.name()),
+                    Field::Real(st.amplitude_deg),
+                    Field::Real(st.amplitude_ratio),
+                    opt(st.period_s),
+                    opt(st.diverged_at_s),
+                ]);
+            }
+            None => fields.extend([Field::Text(""); 5]),
         }
         fields.push(Field::Text(if r.complete { "true" } else { "false" }));
         fields.push(Field::Text(r.error.as_deref().unwrap_or("")));
@@ -151,12 +170,87 @@ pub fn plot(study: &Study, rows: &[PointResult]) -> Option<Vec<Plot>> {
     ])
 }
 
-/// Writes `dir/sweep.png` (atomically); false when there was nothing to draw.
-pub fn save_plot(dir: &Path, study: &Study, rows: &[PointResult]) -> Result<bool, String> {
-    match plot(study, rows) {
-        None => Ok(false),
-        Some(panels) => plot::write_png_panels(&dir.join("sweep.png"), &panels)
-            .map(|_| true)
-            .map_err(|e| e.to_string()),
+/// At most this many panels in the stability map (400 px each).
+pub const MAX_MAP_PANELS: usize = 12;
+
+/// The stability map: the second parameter against the first, one dot per point
+/// coloured by its class, one panel per combination of the other parameters'
+/// values (a grid; a hypercube's points all go in one panel). None with fewer than
+/// two parameters, no classified point, or more than [`MAX_MAP_PANELS`] panels.
+pub fn stability_map(study: &Study, rows: &[PointResult]) -> Option<Vec<Plot>> {
+    if study.parameters.len() < 2 {
+        return None;
     }
+    let grid = matches!(study.design, Design::Grid(_));
+    let mut panels: Vec<(Vec<f64>, Vec<&PointResult>)> = Vec::new();
+    for r in rows.iter().filter(|r| r.stability.is_some()) {
+        let key = if grid {
+            r.values[2..].to_vec()
+        } else {
+            Vec::new()
+        };
+        match panels.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.push(r),
+            None => panels.push((key, vec![r])),
+        }
+    }
+    if panels.is_empty() || panels.len() > MAX_MAP_PANELS {
+        return None;
+    }
+    let (px, py) = (&study.parameters[0], &study.parameters[1]);
+    let classes = [Class::Stable, Class::LimitCycle, Class::Diverged];
+    Some(
+        panels
+            .into_iter()
+            .map(|(key, pts)| {
+                let rest = study.parameters[2..]
+                    .iter()
+                    .zip(&key)
+                    .map(|(p, v)| format!("{} = {v}", p.name))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                let series = classes
+                    .iter()
+                    .map(|&c| {
+                        let xy = pts
+                            .iter()
+                            .filter(|r| r.stability.map(|s| s.class) == Some(c))
+                            .map(|r| (r.values[0], r.values[1]))
+                            .collect();
+                        Series::new(c.name(), xy).markers()
+                    })
+                    .collect();
+                Plot {
+                    title: if rest.is_empty() {
+                        format!("{}: stability", study.scenario_name)
+                    } else {
+                        format!("{}: stability, {rest}", study.scenario_name)
+                    },
+                    x_label: format!("{} [{}]", px.name, px.unit),
+                    y_label: format!("{} [{}]", py.name, py.unit),
+                    series,
+                }
+            })
+            .collect(),
+    )
+}
+
+/// Writes `dir/sweep.png` and, with two parameters or more, `dir/stability_map.png`
+/// (atomically). The names of the files written.
+pub fn save_plot(
+    dir: &Path,
+    study: &Study,
+    rows: &[PointResult],
+) -> Result<Vec<&'static str>, String> {
+    let mut written = Vec::new();
+    for (name, panels) in [
+        ("sweep.png", plot(study, rows)),
+        ("stability_map.png", stability_map(study, rows)),
+    ] {
+        if let Some(panels) = panels {
+            plot::write_png_panels(&dir.join(name), &panels).map_err(|e| e.to_string())?;
+            written.push(name);
+        }
+    }
+    Ok(written)
 }

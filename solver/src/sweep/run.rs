@@ -11,6 +11,7 @@
 use rayon::prelude::*;
 use serde_json::Value;
 
+use super::stability::{self, Stability};
 use super::study::Study;
 use crate::arm::ArmModel;
 use crate::scenario::closed_loop;
@@ -40,6 +41,8 @@ pub struct PointResult {
     pub values: Vec<f64>,
     /// None when the run could not be made.
     pub figures: Option<Figures>,
+    /// The trace's class (None when the run could not be made).
+    pub stability: Option<Stability>,
     /// The run reached its stop time.
     pub complete: bool,
     /// Why it did not, in one line.
@@ -92,10 +95,28 @@ pub fn run_point(arm: &ArmModel, study: &Study, k: usize) -> PointResult {
     // The reference `run_with` holds (the same expression as there).
     let theta_ref = s.reference_deg.map_or(arm.theta0(), f64::to_radians);
     let one_line = |m: String| m.replace(['\n', '\r'], " ");
+    // The trace is classified after the load: from the pulse's end, or t = 0.
+    let t_load_end = match s.load {
+        ClosedLoopLoad::Pulse => s.pulse_start_s + s.pulse_duration_s,
+        ClosedLoopLoad::Gravity => 0.0,
+    };
     match r {
         Ok(r) => PointResult {
             point: k,
             figures: Some(figures(&r, s.load, theta_ref)),
+            stability: Some(stability::classify(
+                &r.trace.time,
+                &r.trace
+                    .angle
+                    .iter()
+                    .map(|a| a.to_degrees())
+                    .collect::<Vec<_>>(),
+                t_load_end,
+                r.stopped
+                    .is_some()
+                    .then(|| r.summary.get("stopped_at_s").and_then(Value::as_f64))
+                    .map(|t| t.unwrap_or(f64::NAN)),
+            )),
             complete: r.stopped.is_none(),
             error: r.stopped.map(one_line),
             values,
@@ -104,6 +125,7 @@ pub fn run_point(arm: &ArmModel, study: &Study, k: usize) -> PointResult {
             point: k,
             values,
             figures: None,
+            stability: None,
             complete: false,
             error: Some(one_line(e.to_string())),
         },

@@ -107,21 +107,18 @@ pub(crate) fn cmd_sweep(arm: &ArmModel, args: &SweepArgs) -> Result<(), String> 
     let rows = pool.install(|| sweep::run_points(arm, &study, &which, &on_done));
     bar.finish_and_clear();
     output::save_csv(out, &study, &rows)?;
-    let plotted = output::save_plot(out, &study, &rows)?;
+    let plots = output::save_plot(out, &study, &rows)?;
     let failed = rows.iter().filter(|r| !r.complete).count();
     println!(
-        "{}: {} points in {:.2} s on {threads} threads, {failed} failed; wrote {}",
+        "{}: {} points in {:.2} s on {threads} thread(s), {failed} failed; wrote {} ({})",
         study.scenario_name,
         rows.len(),
         started.elapsed().as_secs_f64(),
-        if plotted {
-            format!("{} (sweep.csv, sweep.png)", out.display())
-        } else {
-            format!(
-                "{} (sweep.csv; no sweep.png: no point completed)",
-                out.display()
-            )
-        }
+        out.display(),
+        std::iter::once("sweep.csv")
+            .chain(plots)
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     Ok(())
 }
