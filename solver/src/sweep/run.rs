@@ -133,7 +133,7 @@ pub fn run_point(arm: &ArmModel, study: &Study, k: usize) -> PointResult {
 }
 
 /// Runs the points `which` (indices into the study) in parallel on the current
-/// rayon pool; the results are in the order of `which`. `on_done` is told of each
+/// rayon pool, each run on one thread; the results are in the order of `which`. `on_done` is told of each
 /// as it finishes (a progress bar).
 pub fn run_points(
     arm: &ArmModel,
@@ -147,7 +147,15 @@ pub fn run_points(
         // overhead, and a long one should not hold others back in its chunk.
         .with_max_len(1)
         .map(|&k| {
-            let r = run_point(arm, study, k);
+            // Each run on a pool of its own with one thread: the FE engine's
+            // parallel loops (the deformable arm's solids) then stay on this
+            // point's thread instead of competing with the other points for the
+            // cores. The engine gives the same bits on any number of threads
+            // (docs/dependencies.md, rayon), so this changes no result.
+            let r = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                Ok(pool) => pool.install(|| run_point(arm, study, k)),
+                Err(_) => run_point(arm, study, k),
+            };
             on_done(&r);
             r
         })
