@@ -230,27 +230,147 @@ pub fn von_mises(sigma: &Matrix3<f64>) -> f64 {
     (1.5 * dev.norm_squared()).sqrt()
 }
 
+mod hourglass;
+mod polar;
+#[cfg(test)]
+mod reference;
+
+pub use polar::polar_rotation;
+
+use hourglass::{hourglass_energy_and_gradient, HourglassModuli};
+
+/// Eight nodal vectors as a structure of arrays: `n[k][i]` is component k
+/// (x, y, z) of node i. The element's loops over its nodes then run over
+/// contiguous `[f64; 8]` rows, which the compiler turns into vector instructions.
+pub type Nodal = [[f64; 8]; 3];
+
+/// `[Vector3; 8]` (one vector per node) as [`Nodal`].
+#[inline]
+pub fn to_nodal(v: &[Vector3<f64>; 8]) -> Nodal {
+    let mut n = [[0.0; 8]; 3];
+    for (i, v) in v.iter().enumerate() {
+        n[0][i] = v.x;
+        n[1][i] = v.y;
+        n[2][i] = v.z;
+    }
+    n
+}
+
+/// [`Nodal`] as `[Vector3; 8]`.
+#[inline]
+pub fn from_nodal(n: &Nodal) -> [Vector3<f64>; 8] {
+    let mut v = [Vector3::zeros(); 8];
+    for (i, v) in v.iter_mut().enumerate() {
+        *v = Vector3::new(n[0][i], n[1][i], n[2][i]);
+    }
+    v
+}
+
+// The kernel's helpers are written as plain loops over fixed-size arrays, not
+// with closures (`array::from_fn`, `map`): a closure handed to a library function
+// is not always inlined into the AVX-512/AVX2 copies of the kernel and then runs
+// as an out-of-line baseline call per element.
+
+/// Σ_i a_i b_i over the eight nodes, summed as a vector unit does (lanes four
+/// apart, then two, then one), so that it stays in vector registers.
+#[inline(always)]
+fn dot8(a: &[f64; 8], b: &[f64; 8]) -> f64 {
+    let mut p = [0.0; 8];
+    for i in 0..8 {
+        p[i] = a[i] * b[i];
+    }
+    sum8(&p)
+}
+
+/// Σ_i a_i over the eight nodes, in the order of [`dot8`].
+#[inline(always)]
+fn sum8(p: &[f64; 8]) -> f64 {
+    let mut s4 = [0.0; 4];
+    for i in 0..4 {
+        s4[i] = p[i] + p[i + 4];
+    }
+    (s4[0] + s4[2]) + (s4[1] + s4[3])
+}
+
+/// For each corner, the nodes at the minus and plus ends of its edges along
+/// ξ, η, ζ: the corner Jacobian's columns are x₊ − x₋ (up to a factor ½), the
+/// same at both ends of an edge, so 8 corner determinants need 12 edge vectors.
+const CORNER_EDGES: [[(usize, usize); 8]; 3] = {
+    let mut e = [[(0, 0); 8]; 3];
+    let mut c = 0;
+    while c < 8 {
+        let mut axis = 0;
+        while axis < 3 {
+            let n = CORNER_NEIGHBOURS[c][axis];
+            e[axis][c] = if NATURAL_COORDINATES[c][axis] < 0.0 {
+                (c, n)
+            } else {
+                (n, c)
+            };
+            axis += 1;
+        }
+        c += 1;
+    }
+    e
+};
+
+/// The hexahedron's forces on its eight nodes by part, as a structure of arrays
+/// ([`Nodal`]): what the engine keeps of an evaluation. All three are internal
+/// forces f_int (the nodes receive −f).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Hex8Forces {
+    /// V₀ P B̄_I: the divergence of the material's stress.
+    pub stress: Nodal,
+    /// The hourglass forces.
+    pub hourglass: Nodal,
+    /// The bulk-viscosity forces; exactly zero unless `compressing`.
+    pub bulk_viscosity: Nodal,
+    /// Whether the element is being compressed (the bulk viscosity acts).
+    pub compressing: bool,
+}
+
+/// What an evaluation gives besides the nodal forces ([`Hex8::evaluate`]); the
+/// fields are those of [`Hex8Response`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hex8Scalars {
+    pub critical_dt: f64,
+    pub critical_dt_bound: f64,
+    pub volume_ratio: f64,
+    pub hourglass_energy: f64,
+    pub energy_density: f64,
+    pub stress: Matrix3<f64>,
+    pub deformation_gradient: Matrix3<f64>,
+}
+
 /// One 8-node hexahedron: reference data precomputed once.
+///
+/// Layout: what every evaluation reads comes first, node-indexed data as
+/// structure of arrays (`[f64; 8]` per component or mode); the reference nodes
+/// and the gradient as vectors (set-up and queries only) come last, so that an
+/// evaluation touches the fewest cache lines.
 #[derive(Clone, Debug)]
 pub struct Hex8 {
-    /// Reference nodal positions X_I.
-    reference: [Vector3<f64>; 8],
-    /// Uniform gradient B̄_I = (1/V₀) ∫ ∂N_I/∂X dV₀.
-    gradient: [Vector3<f64>; 8],
-    /// Reference volume V₀.
-    volume: f64,
-    /// Flanagan–Belytschko hourglass shape vectors γ_α (orthogonal to linear fields).
+    /// Uniform gradient by component: `b[j][I]` = (B̄_I)_j.
+    b: [[f64; 8]; 3],
+    /// Flanagan–Belytschko hourglass shape vectors γ_α (orthogonal to linear
+    /// fields), by mode.
     gamma: [[f64; 8]; 4],
     /// 1 / (reference corner Jacobian determinant), for the corner volume ratios.
     inv_corner_det: [f64; 8],
-    /// Rotation from the element's reference axes (ξ, η, ζ directions) to global.
-    reference_axes: Matrix3<f64>,
-    /// 2 / (edge length) along ξ, η, ζ: the ∂ξ/∂x of the equivalent box.
-    inv_half_lengths: [f64; 3],
-    /// Σ_I B̄_I B̄_Iᵀ, for the stable-step bound.
-    gradient_gram: Matrix3<f64>,
+    /// Reference volume V₀.
+    volume: f64,
     /// min_I ∫ N_I dV₀: the smallest lumped mass per unit density.
     min_mass_per_density: f64,
+    /// 2 / (edge length) along ξ, η, ζ: the ∂ξ/∂x of the equivalent box.
+    inv_half_lengths: [f64; 3],
+    /// Rotation from the element's reference axes (ξ, η, ζ directions) to global.
+    reference_axes: Matrix3<f64>,
+    /// Σ_I B̄_I B̄_Iᵀ, for the stable-step bound.
+    gradient_gram: Matrix3<f64>,
+    /// Reference nodal positions X_I.
+    reference: [Vector3<f64>; 8],
+    /// Uniform gradient B̄_I = (1/V₀) ∫ ∂N_I/∂X dV₀ (as `b`, one vector per node).
+    gradient: [Vector3<f64>; 8],
 }
 
 /// Determinant of the corner Jacobian (edge vectors from corner `i`), up to the
@@ -264,44 +384,29 @@ fn corner_det(x: &[Vector3<f64>; 8], i: usize) -> f64 {
     sign * (x[a] - x[i]).dot(&(x[b] - x[i]).cross(&(x[c] - x[i])))
 }
 
-/// Rotation part of the polar decomposition F = R U (F with det F > 0), by
-/// Newton's iteration X ← ½ (X + X⁻ᵀ) (Higham), the first step scaled by
-/// |det X|^(−1/3) when |det X − 1| > 0.1, so that large volume changes converge
-/// as fast as small ones.
-/// Quadratic convergence: 1 iteration for a pure rotation, 3–4 for strains of
-/// a few %. Each iterate is equivariant (X → QX gives QX), so R(QF) = Q R(F)
-/// holds to round-off whatever the number of iterations.
-pub fn polar_rotation(f: &Matrix3<f64>) -> Matrix3<f64> {
-    match f.try_inverse() {
-        Some(inv) => polar_rotation_with(f, &inv.transpose(), f.determinant()),
-        None => *f,
-    }
-}
-
-/// [`polar_rotation`] reusing F⁻ᵀ and det F that the caller already has.
-#[inline]
-fn polar_rotation_with(f: &Matrix3<f64>, f_inv_t: &Matrix3<f64>, det: f64) -> Matrix3<f64> {
-    // Scaling only pays for large volume changes (cbrt is costly).
-    let mut x = if (det - 1.0).abs() > 0.1 {
-        let g = det.abs().cbrt().recip();
-        (f * g + f_inv_t / g) * 0.5
-    } else {
-        (f + f_inv_t) * 0.5
-    };
-    // |ΔX| < 1e-8 ⇒ the new iterate is within ~1e-16 (quadratic convergence).
-    if (x - f).norm_squared() < 1e-16 {
-        return x;
-    }
-    for _ in 0..40 {
-        let Some(inv) = x.try_inverse() else { break };
-        let next = (x + inv.transpose()) * 0.5;
-        let diff = (next - x).norm_squared();
-        x = next;
-        if diff < 1e-16 {
-            break;
+/// The eight corner determinants of [`corner_det`] from [`Nodal`] positions, as
+/// e_ξ · (e_η × e_ζ) of the corner's edges oriented from minus to plus (the
+/// same value: flipping an edge and the sign of [`corner_det`] cancel).
+#[inline(always)]
+fn corner_dets(x: &Nodal) -> [f64; 8] {
+    // e[axis][k][c]: component k of corner c's edge along `axis`.
+    let mut e = [[[0.0; 8]; 3]; 3];
+    for axis in 0..3 {
+        for k in 0..3 {
+            for c in 0..8 {
+                let (minus, plus) = CORNER_EDGES[axis][c];
+                e[axis][k][c] = x[k][plus] - x[k][minus];
+            }
         }
     }
-    x
+    let [[ax, ay, az], [bx, by, bz], [cx, cy, cz]] = e;
+    let mut d = [0.0; 8];
+    for i in 0..8 {
+        d[i] = ax[i] * (by[i] * cz[i] - bz[i] * cy[i])
+            + ay[i] * (bz[i] * cx[i] - bx[i] * cz[i])
+            + az[i] * (bx[i] * cy[i] - by[i] * cx[i]);
+    }
+    d
 }
 
 impl Hex8 {
@@ -364,15 +469,16 @@ impl Hex8 {
 
         let gradient_gram = gradient.iter().map(|b| b * b.transpose()).sum();
         let mut hex = Hex8 {
-            reference: *reference,
-            gradient,
-            volume,
+            b: std::array::from_fn(|j| std::array::from_fn(|i| gradient[i][j])),
             gamma,
             inv_corner_det: corner.map(|d| 1.0 / d),
-            reference_axes,
-            inv_half_lengths,
-            gradient_gram,
+            volume,
             min_mass_per_density: 0.0,
+            inv_half_lengths,
+            reference_axes,
+            gradient_gram,
+            reference: *reference,
+            gradient,
         };
         hex.min_mass_per_density = hex
             .lumped_masses(1.0)
@@ -419,6 +525,7 @@ impl Hex8 {
     /// and velocities `v`, for the Neo-Hookean material. `mat` must have passed
     /// [`NeoHookean::validate`] (checked once by the deck layer, not per call).
     /// No heap allocation.
+    #[inline]
     pub fn compute(
         &self,
         x: &[Vector3<f64>; 8],
@@ -434,6 +541,7 @@ impl Hex8 {
     /// call), and the moduli for the wave speed, the stable-step bound and the
     /// hourglass stiffness (a viscous law's instantaneous ones, so that the step
     /// is stable for the stiffest response). No heap allocation.
+    #[inline]
     pub fn compute_with<L: SolidLaw>(
         &self,
         x: &[Vector3<f64>; 8],
@@ -441,85 +549,184 @@ impl Hex8 {
         law: &mut L,
         hg: &HourglassControl,
     ) -> Result<Hex8Response, Hex8Error> {
-        // 1. Kinematics at the centre.
+        let mut f = Hex8Forces::default();
+        let s = self.evaluate(&to_nodal(x), &to_nodal(v), law, hg, &mut f)?;
+        let mut total = f.stress;
+        for k in 0..3 {
+            for i in 0..8 {
+                total[k][i] += f.bulk_viscosity[k][i] + f.hourglass[k][i];
+            }
+        }
+        Ok(Hex8Response {
+            forces: from_nodal(&total),
+            hourglass_forces: from_nodal(&f.hourglass),
+            bulk_viscosity_forces: from_nodal(&f.bulk_viscosity),
+            critical_dt: s.critical_dt,
+            critical_dt_bound: s.critical_dt_bound,
+            volume_ratio: s.volume_ratio,
+            strain_energy: s.energy_density * self.volume + s.hourglass_energy,
+            hourglass_energy: s.hourglass_energy,
+            stress: s.stress,
+            deformation_gradient: s.deformation_gradient,
+            energy_density: s.energy_density,
+        })
+    }
+
+    /// The element's kernel, what [`Self::compute_with`] and the engine call:
+    /// nodal positions `x` and velocities `v` as [`Nodal`], the nodal forces by
+    /// part written into `forces` (in place: the engine keeps them per element, and
+    /// moving them through a return value costs a copy of 600 bytes), the rest
+    /// returned. On an error `forces` is unspecified. No heap allocation.
+    ///
+    /// On x86-64 the kernel is compiled three times — for AVX-512, AVX2 and the
+    /// baseline SSE2 — and the widest the processor has runs: a row of eight nodes
+    /// is then one (AVX-512) or two (AVX2) registers instead of four. The three
+    /// give the same bits: the operations and their order are written out (the
+    /// sums of [`dot8`]), and Rust never fuses a multiply and an add, so the
+    /// wider units only do the same operations several at a time.
+    #[inline]
+    pub fn evaluate<L: SolidLaw>(
+        &self,
+        x: &Nodal,
+        v: &Nodal,
+        law: &mut L,
+        hg: &HourglassControl,
+        forces: &mut Hex8Forces,
+    ) -> Result<Hex8Scalars, Hex8Error> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor has AVX2 (checked on the line above).
+                return unsafe { self.evaluate_avx2(x, v, law, hg, forces) };
+            }
+        }
+        self.kernel(x, v, law, hg, forces)
+    }
+
+    /// [`Self::kernel`] compiled for AVX2 (without FMA, which would change the bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn evaluate_avx2<L: SolidLaw>(
+        &self,
+        x: &Nodal,
+        v: &Nodal,
+        law: &mut L,
+        hg: &HourglassControl,
+        forces: &mut Hex8Forces,
+    ) -> Result<Hex8Scalars, Hex8Error> {
+        self.kernel(x, v, law, hg, forces)
+    }
+
+    /// The kernel itself (see [`Self::evaluate`]).
+    #[inline(always)]
+    fn kernel<L: SolidLaw>(
+        &self,
+        x: &Nodal,
+        v: &Nodal,
+        law: &mut L,
+        hg: &HourglassControl,
+        forces: &mut Hex8Forces,
+    ) -> Result<Hex8Scalars, Hex8Error> {
+        // 1. Kinematics at the centre: F_kj = Σ_I x_kI B̄_jI, Ḟ likewise.
         let mut f = Matrix3::zeros();
         let mut f_dot = Matrix3::zeros();
-        for i in 0..8 {
-            f += x[i] * self.gradient[i].transpose();
-            f_dot += v[i] * self.gradient[i].transpose();
+        let mut finite = true;
+        for k in 0..3 {
+            for j in 0..3 {
+                f[(k, j)] = dot8(&x[k], &self.b[j]);
+                f_dot[(k, j)] = dot8(&v[k], &self.b[j]);
+                finite &= f[(k, j)].is_finite() & f_dot[(k, j)].is_finite();
+            }
         }
-        if !f.iter().chain(f_dot.iter()).all(|c| c.is_finite()) {
+        // A NaN or infinite node always reaches F or Ḟ (no B̄ row is zero).
+        if !finite {
             return Err(Hex8Error::NonFinite);
         }
-        let j = f.determinant();
+        let Some((f_inv_t, j)) = polar::inverse_transpose(&f) else {
+            return Err(Hex8Error::Inverted { jacobian: 0.0 });
+        };
+        let corners = corner_dets(x);
         let mut worst = j;
-        for i in 0..8 {
-            worst = worst.min(corner_det(x, i) * self.inv_corner_det[i]);
+        for (d, inv) in corners.iter().zip(&self.inv_corner_det) {
+            worst = worst.min(d * inv);
         }
         // NaN counts as inverted: a NaN Jacobian must stop the run, never pass.
         if worst.is_nan() || worst <= 0.0 {
             return Err(Hex8Error::Inverted { jacobian: worst });
         }
-        let f_inv = f
-            .try_inverse()
-            .ok_or(Hex8Error::Inverted { jacobian: 0.0 })?;
-        let f_inv_t = f_inv.transpose();
 
         // 2. The material's stress P(F) and stored energy density.
         let moduli = law.moduli();
         let (p, energy_density) = law.stress(&f, &f_inv_t, j);
 
-        // 3. Characteristic length from the current geometry (LS-DYNA: V / A_max).
-        let mut max_area: f64 = 0.0;
+        // 3. Characteristic length from the current geometry (LS-DYNA: V / A_max);
+        // the largest area from the largest squared one (one square root: the
+        // root is monotonic, so the same value).
+        let mut max_area_sq: f64 = 0.0;
         for face in FACES {
-            let d1 = x[face[2]] - x[face[0]];
-            let d2 = x[face[3]] - x[face[1]];
-            max_area = max_area.max(0.5 * d1.cross(&d2).norm());
+            let mut d1 = [0.0; 3];
+            let mut d2 = [0.0; 3];
+            for k in 0..3 {
+                d1[k] = x[k][face[2]] - x[k][face[0]];
+                d2[k] = x[k][face[3]] - x[k][face[1]];
+            }
+            let n = [
+                d1[1] * d2[2] - d1[2] * d2[1],
+                d1[2] * d2[0] - d1[0] * d2[2],
+                d1[0] * d2[1] - d1[1] * d2[0],
+            ];
+            max_area_sq = max_area_sq.max(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
         }
+        let max_area = 0.5 * max_area_sq.sqrt();
         let length = j * self.volume / max_area;
         // c = sqrt((λ + 2μ)/ρ), as NeoHookean::wave_speed / OgdenProny::wave_speed.
         let c = ((moduli.lambda + 2.0 * moduli.mu) / moduli.density).sqrt();
 
-        // 4. Bulk viscosity on compression: q = ρ l (Q1² l ε̇² − Q2 c ε̇), ε̇ = tr(Ḟ F⁻¹) < 0.
-        let vol_rate = (f_dot * f_inv).trace();
-        let (q_pressure, q_dt) = if vol_rate < 0.0 {
+        // 4. Bulk viscosity on compression: q = ρ l (Q1² l ε̇² − Q2 c ε̇),
+        // ε̇ = tr(Ḟ F⁻¹) = Ḟ : F⁻ᵀ < 0.
+        let vol_rate = f_dot.dot(&f_inv_t);
+        let compressing = vol_rate < 0.0;
+        let (q_pressure, viscous_reduction) = if compressing {
             let q1sq = BULK_VISCOSITY_QUADRATIC * BULK_VISCOSITY_QUADRATIC;
             let q = moduli.density
                 * length
                 * (q1sq * length * vol_rate * vol_rate - BULK_VISCOSITY_LINEAR * c * vol_rate);
-            (
-                q,
-                BULK_VISCOSITY_LINEAR * c + q1sq * length * vol_rate.abs(),
-            )
+            let q_dt = BULK_VISCOSITY_LINEAR * c + q1sq * length * vol_rate.abs();
+            (q, c / (q_dt + (q_dt * q_dt + c * c).sqrt()))
         } else {
-            (0.0, 0.0)
+            // c / (0 + sqrt(c²)) is exactly 1.
+            (0.0, 1.0)
         };
-        let viscous_reduction = c / (q_dt + (q_dt * q_dt + c * c).sqrt());
         let critical_dt = length / c * viscous_reduction;
         // Element eigenvalue bound: uᵀKu ≤ v |u|² (λ tr S + 2μ λ_max S) by
         // Cauchy–Schwarz on tr ε and |ε|; λ_max S ≤ the largest absolute row sum
-        // (Gershgorin; exact for the diagonal S of a box).
-        let gram = f_inv_t * self.gradient_gram * f_inv;
-        let row_max = (0..3).map(|i| gram.row(i).abs().sum()).fold(0.0, f64::max);
-        let omega_sq =
-            j * self.volume * (moduli.lambda.max(0.0) * gram.trace() + 2.0 * moduli.mu * row_max)
-                / (moduli.density * self.min_mass_per_density);
+        // (Gershgorin; exact for the diagonal S of a box). S = F⁻ᵀ G F⁻¹ is
+        // symmetric: six entries.
+        let a = f_inv_t * self.gradient_gram;
+        let s = |r: usize, q: usize| {
+            a[(r, 0)] * f_inv_t[(q, 0)] + a[(r, 1)] * f_inv_t[(q, 1)] + a[(r, 2)] * f_inv_t[(q, 2)]
+        };
+        let (s00, s11, s22, s01, s12, s02) = (s(0, 0), s(1, 1), s(2, 2), s(0, 1), s(1, 2), s(0, 2));
+        let row_max = (s00.abs() + s01.abs() + s02.abs())
+            .max(s01.abs() + s11.abs() + s12.abs())
+            .max(s02.abs() + s12.abs() + s22.abs());
+        let omega_sq = j
+            * self.volume
+            * (moduli.lambda.max(0.0) * (s00 + s11 + s22) + 2.0 * moduli.mu * row_max)
+            / (moduli.density * self.min_mass_per_density);
         let critical_dt_bound = 2.0 / omega_sq.sqrt() * viscous_reduction;
-        // Cauchy −q I as a Piola stress: −q J F⁻ᵀ.
-        let p_visc = f_inv_t * (-q_pressure * j);
 
         // 5. Hourglass: modal amplitudes in the co-rotated box frame.
-        let mut hourglass_forces = [Vector3::zeros(); 8];
         let mut hourglass_energy = 0.0;
         if hg.coefficient > 0.0 {
-            let frame = polar_rotation_with(&f, &f_inv_t, j) * self.reference_axes;
+            let frame = polar::polar_rotation_with(&f, &f_inv_t, j) * self.reference_axes;
+            let mut m = [Vector3::zeros(); 4];
             let mut q = [Vector3::zeros(); 4];
-            for (q_a, g) in q.iter_mut().zip(self.gamma.iter()) {
-                let mut m = Vector3::zeros();
-                for i in 0..8 {
-                    m += x[i] * g[i];
+            for a in 0..4 {
+                for k in 0..3 {
+                    m[a][k] = dot8(&x[k], &self.gamma[a]);
                 }
-                *q_a = frame.tr_mul(&m);
+                q[a] = frame.tr_mul(&m[a]);
             }
             let hourglass_moduli = HourglassModuli {
                 young: moduli.young,
@@ -533,145 +740,49 @@ impl Hex8 {
                 hg.coefficient * self.volume,
             );
             hourglass_energy = w;
-            let g_global = g_local.map(|g| frame * g);
-            for (i, f_i) in hourglass_forces.iter_mut().enumerate() {
-                *f_i = g_global
-                    .iter()
-                    .zip(self.gamma.iter())
-                    .map(|(g, gamma)| g * gamma[i])
-                    .sum();
+            let mut g = [Vector3::zeros(); 4];
+            for a in 0..4 {
+                g[a] = frame * g_local[a];
             }
-            remove_net_moment(x, &mut hourglass_forces);
+            forces.hourglass = hourglass::nodal_forces(x, &self.gamma, &m, &g);
+        } else {
+            forces.hourglass = [[0.0; 8]; 3];
         }
 
-        // 6. Assemble f_I = V₀ P B̄_I + hourglass + viscosity.
-        let mut forces = [Vector3::zeros(); 8];
-        let mut bulk_viscosity_forces = [Vector3::zeros(); 8];
-        for i in 0..8 {
-            let b = self.gradient[i] * self.volume;
-            bulk_viscosity_forces[i] = p_visc * b;
-            forces[i] = p * b + bulk_viscosity_forces[i] + hourglass_forces[i];
-        }
+        // 6. f_I = V₀ P B̄_I (+ the viscous pressure's −q J V₀ F⁻ᵀ B̄_I).
+        let pv = p * self.volume;
+        forces.stress = nodal_product(&pv, &self.b);
+        forces.compressing = compressing;
+        forces.bulk_viscosity = if compressing {
+            // Cauchy −q I as a Piola stress: −q J F⁻ᵀ.
+            nodal_product(&(f_inv_t * (-q_pressure * j * self.volume)), &self.b)
+        } else {
+            [[0.0; 8]; 3]
+        };
 
-        Ok(Hex8Response {
-            forces,
-            hourglass_forces,
-            bulk_viscosity_forces,
+        Ok(Hex8Scalars {
             critical_dt,
             critical_dt_bound,
             volume_ratio: j,
-            strain_energy: energy_density * self.volume + hourglass_energy,
             hourglass_energy,
+            energy_density,
             stress: p,
             deformation_gradient: f,
-            energy_density,
         })
     }
 }
 
-/// Assumed-strain hourglass energy and its gradient with respect to the modal
-/// amplitudes q_α (components in the element's box frame, α: ηζ, ζξ, ξη, ξηζ).
-///
-/// For a box with ∂ξ/∂x = a, ∂η/∂y = b, ∂ζ/∂z = c the hourglass displacement is
-/// u = Σ_α H_α q_α. Its strains split into three families, each linear in one
-/// natural coordinate, i.e. a plate bending about that direction:
-///
-/// * ζ-linear: ε_xx = a ζ q₁ₓ, ε_yy = b ζ q₀ᵧ, γ_xy = ζ (b q₀ₓ + a q₁ᵧ);
-/// * η-linear: ε_xx = a η q₂ₓ, ε_zz = c η q₀_z, γ_zx = η (a q₂_z + c q₀ₓ);
-/// * ξ-linear: ε_yy = b ξ q₂ᵧ, ε_zz = c ξ q₁_z, γ_yz = ξ (c q₁ᵧ + b q₂_z).
-///
-/// The other strains a trilinear element produces from these modes — the
-/// ξ-/η-linear shears of in-plane bending (shear locking) and the normal strain
-/// across the family's plate (whose true counterpart, a quadratic displacement,
-/// the element cannot represent: Poisson/volumetric locking) — are assumed zero,
-/// after Belytschko & Bindeman (1993). Each family is then stressed in plane
-/// stress (zero stress across its plate): energy density
-/// ½ [Ē (e₁² + e₂² + 2ν e₁e₂) + μ γ²], Ē = E/(1 − ν²), which is exact for
-/// Euler–Bernoulli bending with free anticlastic contraction (Ē(1−ν²) = E) and
-/// stays finite as ν → 0.5. The ξηζ mode (no physical counterpart) gets E on
-/// its normal and μ on its shear strains. ∫ξ² dV = V/3, ∫ξ²η² dV = V/9;
-/// `scale` = coefficient · V₀.
-fn hourglass_energy_and_gradient(
-    q: &[Vector3<f64>; 4],
-    inv_half: [f64; 3],
-    moduli: HourglassModuli,
-    scale: f64,
-) -> (f64, [Vector3<f64>; 4]) {
-    let [a, b, c] = inv_half;
-    let HourglassModuli {
-        young: e,
-        shear: mu,
-        poisson: nu,
-    } = moduli;
-    let e_bar = e / (1.0 - nu * nu);
-    let third = 1.0 / 3.0;
-    let ninth = 1.0 / 9.0;
-    let mut g = [Vector3::zeros(); 4];
-    let mut w = 0.0;
-    // (mode, component, ∂H/∂x factor); components 0 = x, 1 = y, 2 = z.
-    // Each row: normal strain e₁, normal strain e₂, the two terms of the shear.
-    const FAMILIES: [[(usize, usize, usize); 4]; 3] = [
-        // ζ-linear: bending in the xy plane: e₁ = a q₁ₓ, e₂ = b q₀ᵧ, γ = b q₀ₓ + a q₁ᵧ
-        [(1, 0, 0), (0, 1, 1), (0, 0, 1), (1, 1, 0)],
-        // η-linear: zx plane: e₁ = a q₂ₓ, e₂ = c q₀_z, γ = a q₂_z + c q₀ₓ
-        [(2, 0, 0), (0, 2, 2), (2, 2, 0), (0, 0, 2)],
-        // ξ-linear: yz plane: e₁ = b q₂ᵧ, e₂ = c q₁_z, γ = c q₁ᵧ + b q₂_z
-        [(2, 1, 1), (1, 2, 2), (1, 1, 2), (2, 2, 1)],
-    ];
-    let factor = [a, b, c];
-    for [n1, n2, s1, s2] in FAMILIES {
-        let (k1, k2, k3, k4) = (factor[n1.2], factor[n2.2], factor[s1.2], factor[s2.2]);
-        let e1 = k1 * q[n1.0][n1.1];
-        let e2 = k2 * q[n2.0][n2.1];
-        let gamma = k3 * q[s1.0][s1.1] + k4 * q[s2.0][s2.1];
-        w += third * (e_bar * (e1 * e1 + e2 * e2 + 2.0 * nu * e1 * e2) + mu * gamma * gamma);
-        g[n1.0][n1.1] += third * e_bar * (e1 + nu * e2) * k1;
-        g[n2.0][n2.1] += third * e_bar * (e2 + nu * e1) * k2;
-        g[s1.0][s1.1] += third * mu * gamma * k3;
-        g[s2.0][s2.1] += third * mu * gamma * k4;
-    }
-    // ξηζ mode: uncoupled, E on ε_ii, μ on its two shears per component.
-    let (a2, b2, c2) = (a * a, b * b, c * c);
-    let k3 = [
-        ninth * (e * a2 + mu * (b2 + c2)),
-        ninth * (e * b2 + mu * (a2 + c2)),
-        ninth * (e * c2 + mu * (a2 + b2)),
-    ];
-    for i in 0..3 {
-        w += k3[i] * q[3][i] * q[3][i];
-        g[3][i] += k3[i] * q[3][i];
-    }
-    (0.5 * scale * w, g.map(|g| g * scale))
-}
-
-/// The small-strain moduli the hourglass stiffness is scaled with.
-#[derive(Clone, Copy, Debug)]
-struct HourglassModuli {
-    young: f64,
-    shear: f64,
-    poisson: f64,
-}
-
-/// Makes a self-equilibrated force set moment-free about the nodal centroid by
-/// subtracting the rigid-rotation force field c × r_I with I(c) = M (the
-/// Rankin–Nour-Omid projector). The resultant is unchanged (Σ c × r_I = 0), the
-/// moment becomes zero, so the forces do no work in any rigid-body motion.
-#[inline]
-fn remove_net_moment(x: &[Vector3<f64>; 8], forces: &mut [Vector3<f64>; 8]) {
-    let centroid: Vector3<f64> = x.iter().sum::<Vector3<f64>>() / 8.0;
-    let mut moment = Vector3::zeros();
-    let mut inertia = Matrix3::zeros();
-    for (x_i, f_i) in x.iter().zip(forces.iter()) {
-        let r = x_i - centroid;
-        moment += r.cross(f_i);
-        inertia += Matrix3::identity() * r.norm_squared() - r * r.transpose();
-    }
-    if let Some(inv) = inertia.try_inverse() {
-        let c = inv * moment;
-        for (x_i, f_i) in x.iter().zip(forces.iter_mut()) {
-            *f_i -= c.cross(&(x_i - centroid));
+/// (A B̄_I)_k for all nodes: the nodal vectors of a matrix applied to the gradient.
+#[inline(always)]
+fn nodal_product(a: &Matrix3<f64>, b: &[[f64; 8]; 3]) -> Nodal {
+    let mut n = [[0.0; 8]; 3];
+    for k in 0..3 {
+        let (a0, a1, a2) = (a[(k, 0)], a[(k, 1)], a[(k, 2)]);
+        for i in 0..8 {
+            n[k][i] = a0 * b[0][i] + a1 * b[1][i] + a2 * b[2][i];
         }
     }
+    n
 }
 
 #[cfg(test)]

@@ -19,7 +19,7 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use crate::fe::elements::hex8::{
-    cauchy_stress, von_mises, Hex8, Hex8Error, Hex8Response, HourglassControl,
+    cauchy_stress, von_mises, Hex8, Hex8Error, Hex8Forces, Hex8Scalars, HourglassControl, Nodal,
 };
 use crate::fe::energy::Category;
 use crate::fe::error::SimError;
@@ -92,18 +92,19 @@ pub(crate) struct Solid {
     /// force evaluation.
     pub energy_density: f64,
     /// What the last evaluation gives the nodes (kept here so that the elements can
-    /// be evaluated in parallel and their forces added in element order).
-    pub evaluated: Result<NodalForces, Hex8Error>,
+    /// be evaluated in parallel and their forces added in element order): its
+    /// stable step and dissipated energy, or why it failed. The forces are in
+    /// `forces`, written in place by the element.
+    pub evaluated: Result<Evaluated, Hex8Error>,
+    /// The element's internal forces f_int by part at the last evaluation (the
+    /// nodes receive −f: stress → internal, hourglass → hourglass, bulk viscosity →
+    /// damping), as structure of arrays.
+    pub forces: Hex8Forces,
 }
 
-/// One element's forces on its eight nodes by energy category (−f_int split into
-/// internal, hourglass and bulk-viscosity parts), its stable step and the energy its
-/// material dissipated over the step.
+/// One element's stable step and the energy its material dissipated over the step.
 #[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct NodalForces {
-    pub internal: [Vector3<f64>; 8],
-    pub hourglass: [Vector3<f64>; 8],
-    pub damping: [Vector3<f64>; 8],
+pub(crate) struct Evaluated {
     pub dt: f64,
     pub dissipated: f64,
 }
@@ -168,7 +169,8 @@ impl Solid {
             stress: Matrix3::zeros(),
             deformation_gradient: Matrix3::identity(),
             energy_density: 0.0,
-            evaluated: Ok(NodalForces::default()),
+            evaluated: Ok(Evaluated::default()),
+            forces: Hex8Forces::default(),
         }
     }
 
@@ -183,17 +185,19 @@ impl Solid {
     }
 
     /// Evaluates the element at nodal positions `x` and velocities `v`, `dt` after
-    /// the committed viscous state (ignored by an elastic material); returns the
-    /// response and the energy the material dissipated over `dt` [J].
+    /// the committed viscous state (ignored by an elastic material), writing the
+    /// nodal forces into `self.forces`; returns the rest of the response and the
+    /// energy the material dissipated over `dt` [J].
     pub(crate) fn evaluate(
         &mut self,
-        x: &[nalgebra::Vector3<f64>; 8],
-        v: &[nalgebra::Vector3<f64>; 8],
+        x: &Nodal,
+        v: &Nodal,
         dt: f64,
-    ) -> Result<(Hex8Response, f64), Hex8Error> {
+    ) -> Result<(Hex8Scalars, f64), Hex8Error> {
+        let forces = &mut self.forces;
         match &mut self.material {
             SolidMaterial::NeoHookean(law) => {
-                let r = self.hex.compute_with(x, v, law, &self.hourglass)?;
+                let r = self.hex.evaluate(x, v, law, &self.hourglass, forces)?;
                 Ok((r, 0.0))
             }
             SolidMaterial::OgdenProny(viscous) => {
@@ -209,7 +213,7 @@ impl Solid {
                     *factors = material.step_factors(dt);
                 }
                 let mut law = OgdenPronyStep::new(material, *moduli, factors, trial);
-                let r = self.hex.compute_with(x, v, &mut law, &self.hourglass)?;
+                let r = self.hex.evaluate(x, v, &mut law, &self.hourglass, forces)?;
                 Ok((r, law.dissipated() * self.hex.volume()))
             }
         }
@@ -239,7 +243,7 @@ pub(crate) fn add_solid_forces(
     }
     for solid in solids.iter() {
         let element = solid.element;
-        let f = solid.evaluated.as_ref().map_err(|e| match *e {
+        let evaluated = solid.evaluated.as_ref().map_err(|e| match *e {
             Hex8Error::Inverted { jacobian } => SimError::InvertedElement {
                 time: at.time,
                 element,
@@ -252,15 +256,39 @@ pub(crate) fn add_solid_forces(
                 reason: other.to_string(),
             },
         })?;
-        forces.solid_dissipation += f.dissipated;
-        for (i, &k) in solid.nodes.iter().enumerate() {
-            forces.nodal[Category::Internal as usize][k] += f.internal[i];
-            forces.nodal[Category::Hourglass as usize][k] += f.hourglass[i];
-            forces.nodal[Category::Damping as usize][k] += f.damping[i];
+        forces.solid_dissipation += evaluated.dissipated;
+        let f = &solid.forces;
+        let nodal = &mut forces.nodal;
+        scatter_subtract(
+            &mut nodal[Category::Internal as usize],
+            &solid.nodes,
+            &f.stress,
+        );
+        scatter_subtract(
+            &mut nodal[Category::Hourglass as usize],
+            &solid.nodes,
+            &f.hourglass,
+        );
+        // Not compressing: the bulk-viscosity forces are zero, and subtracting zero
+        // changes no sum.
+        if f.compressing {
+            scatter_subtract(
+                &mut nodal[Category::Damping as usize],
+                &solid.nodes,
+                &f.bulk_viscosity,
+            );
         }
-        stable.limit(f.dt, || format!("elements[{element}] (hex8)"));
+        stable.limit(evaluated.dt, || format!("elements[{element}] (hex8)"));
     }
     Ok(())
+}
+
+/// The nodes receive −f of an element's nodal forces `f`.
+#[inline]
+fn scatter_subtract(nodal: &mut [Vector3<f64>], nodes: &[usize; 8], f: &Nodal) {
+    for (i, &k) in nodes.iter().enumerate() {
+        nodal[k] -= Vector3::new(f[0][i], f[1][i], f[2][i]);
+    }
 }
 
 impl Solid {
@@ -268,12 +296,14 @@ impl Solid {
     /// state) and keeps the result in `evaluated` and the state fields; the error,
     /// if any, is turned into the engine's (naming element and time) by the caller.
     fn evaluate_at(&mut self, at: &State, dt: f64) {
-        let xs = self.nodes.map(|k| at.nodes.x[k]);
-        let vs = self.nodes.map(|k| at.nodes.v[k]);
+        let (xs, vs) = (
+            gather(&at.nodes.x, &self.nodes),
+            gather(&at.nodes.v, &self.nodes),
+        );
         self.evaluated = match self.evaluate(&xs, &vs, dt) {
             Err(e) => Err(e),
             Ok((r, dissipated)) => {
-                let mut f = NodalForces {
+                let f = Evaluated {
                     // The element-eigenvalue bound, not l/c: l/c exceeds the true limit
                     // for ν ≳ 0.4 (soft tissue) and one-element-thick regions
                     // (docs/solid-element.md §4), and an engine users trust must be
@@ -281,15 +311,7 @@ impl Solid {
                     // step grows with the square root of its mass.
                     dt: r.critical_dt_bound * self.mass_factor.sqrt(),
                     dissipated,
-                    ..NodalForces::default()
                 };
-                for i in 0..8 {
-                    let hg = r.hourglass_forces[i];
-                    let bulk = r.bulk_viscosity_forces[i];
-                    f.internal[i] = -(r.forces[i] - hg - bulk);
-                    f.hourglass[i] = -hg;
-                    f.damping[i] = -bulk;
-                }
                 self.volume_ratio = r.volume_ratio;
                 self.stress = r.stress;
                 self.deformation_gradient = r.deformation_gradient;
@@ -298,6 +320,19 @@ impl Solid {
             }
         };
     }
+}
+
+/// The element's nodal vectors out of the model's, as structure of arrays.
+#[inline]
+fn gather(all: &[Vector3<f64>], nodes: &[usize; 8]) -> Nodal {
+    let mut n = [[0.0; 8]; 3];
+    for (i, &k) in nodes.iter().enumerate() {
+        let p = &all[k];
+        n[0][i] = p.x;
+        n[1][i] = p.y;
+        n[2][i] = p.z;
+    }
+    n
 }
 
 /// Makes the trial viscous states (from the forces at x_n) the committed ones:
@@ -316,6 +351,7 @@ pub(crate) fn commit_viscous_states(solids: &mut [Solid]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fe::elements::hex8::to_nodal;
     use crate::fe::materials::NeoHookean;
     use crate::fe::test_models::{evaluate_term, free_nodes, unit_cube};
     use nalgebra::Vector3;
@@ -455,7 +491,9 @@ mod tests {
         let (solid, x) = cube_solid(5, 4.0);
         let reference: [V3; 8] = solid.nodes.map(|k| x[k]);
         let mut probe = solid.clone();
-        let (rest, _) = probe.evaluate(&reference, &[V3::zeros(); 8], 0.0).unwrap();
+        let (rest, _) = probe
+            .evaluate(&to_nodal(&reference), &[[0.0; 8]; 3], 0.0)
+            .unwrap();
         let bound = rest.critical_dt_bound;
         let (_, _, stable) = evaluate(solid, &x, 0.0).unwrap();
         assert_eq!(stable.dt, 2.0 * bound);
