@@ -234,10 +234,12 @@ mod hourglass;
 mod polar;
 #[cfg(test)]
 mod reference;
+mod sums;
 
 pub use polar::polar_rotation;
 
 use hourglass::{hourglass_energy_and_gradient, HourglassModuli};
+use sums::Sums;
 
 /// Eight nodal vectors as a structure of arrays: `n[k][i]` is component k
 /// (x, y, z) of node i. The element's loops over its nodes then run over
@@ -600,7 +602,7 @@ impl Hex8 {
                 return unsafe { self.evaluate_avx2(x, v, law, hg, forces) };
             }
         }
-        self.kernel(x, v, law, hg, forces)
+        self.kernel::<L, sums::Portable>(x, v, law, hg, forces)
     }
 
     /// [`Self::kernel`] compiled for AVX2 (without FMA, which would change the bits).
@@ -614,12 +616,12 @@ impl Hex8 {
         hg: &HourglassControl,
         forces: &mut Hex8Forces,
     ) -> Result<Hex8Scalars, Hex8Error> {
-        self.kernel(x, v, law, hg, forces)
+        self.kernel::<L, sums::Avx2>(x, v, law, hg, forces)
     }
 
     /// The kernel itself (see [`Self::evaluate`]).
     #[inline(always)]
-    fn kernel<L: SolidLaw>(
+    fn kernel<L: SolidLaw, S: Sums>(
         &self,
         x: &Nodal,
         v: &Nodal,
@@ -628,15 +630,21 @@ impl Hex8 {
         forces: &mut Hex8Forces,
     ) -> Result<Hex8Scalars, Hex8Error> {
         // 1. Kinematics at the centre: F_kj = Σ_I x_kI B̄_jI, Ḟ likewise.
-        let mut f = Matrix3::zeros();
-        let mut f_dot = Matrix3::zeros();
+        let b = &self.b;
+        let [f0, f1, f2, f3] =
+            S::dot8x4([&x[0], &x[0], &x[0], &x[1]], [&b[0], &b[1], &b[2], &b[0]]);
+        let [f4, f5, f6, f7] =
+            S::dot8x4([&x[1], &x[1], &x[2], &x[2]], [&b[1], &b[2], &b[0], &b[1]]);
+        let [f8, d0, d1, d2] =
+            S::dot8x4([&x[2], &v[0], &v[0], &v[0]], [&b[2], &b[0], &b[1], &b[2]]);
+        let [d3, d4, d5, d6] =
+            S::dot8x4([&v[1], &v[1], &v[1], &v[2]], [&b[0], &b[1], &b[2], &b[0]]);
+        let [d7, d8, ..] = S::dot8x4([&v[2], &v[2], &v[2], &v[2]], [&b[1], &b[2], &b[2], &b[2]]);
+        let f = Matrix3::new(f0, f1, f2, f3, f4, f5, f6, f7, f8);
+        let f_dot = Matrix3::new(d0, d1, d2, d3, d4, d5, d6, d7, d8);
         let mut finite = true;
-        for k in 0..3 {
-            for j in 0..3 {
-                f[(k, j)] = dot8(&x[k], &self.b[j]);
-                f_dot[(k, j)] = dot8(&v[k], &self.b[j]);
-                finite &= f[(k, j)].is_finite() & f_dot[(k, j)].is_finite();
-            }
+        for (a, b) in f.iter().zip(f_dot.iter()) {
+            finite &= a.is_finite() & b.is_finite();
         }
         // A NaN or infinite node always reaches F or Ḟ (no B̄ row is zero).
         if !finite {
@@ -720,12 +728,16 @@ impl Hex8 {
         let mut hourglass_energy = 0.0;
         if hg.coefficient > 0.0 {
             let frame = polar::polar_rotation_with(&f, &f_inv_t, j) * self.reference_axes;
+            let gm = &self.gamma;
             let mut m = [Vector3::zeros(); 4];
+            for (k, x_k) in x.iter().enumerate() {
+                let mk = S::dot8x4([x_k; 4], [&gm[0], &gm[1], &gm[2], &gm[3]]);
+                for a in 0..4 {
+                    m[a][k] = mk[a];
+                }
+            }
             let mut q = [Vector3::zeros(); 4];
             for a in 0..4 {
-                for k in 0..3 {
-                    m[a][k] = dot8(&x[k], &self.gamma[a]);
-                }
                 q[a] = frame.tr_mul(&m[a]);
             }
             let hourglass_moduli = HourglassModuli {
@@ -744,7 +756,7 @@ impl Hex8 {
             for a in 0..4 {
                 g[a] = frame * g_local[a];
             }
-            forces.hourglass = hourglass::nodal_forces(x, &self.gamma, &m, &g);
+            forces.hourglass = hourglass::nodal_forces::<S>(x, &self.gamma, &m, &g);
         } else {
             forces.hourglass = [[0.0; 8]; 3];
         }

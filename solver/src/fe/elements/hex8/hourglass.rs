@@ -5,6 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::sums::Sums;
 use super::Nodal;
 
 /// Assumed-strain hourglass energy and its gradient with respect to the modal
@@ -106,7 +107,7 @@ pub(super) struct HourglassModuli {
 /// cross products instead of eight, from amplitudes the element already has.
 /// The inertia I = tr(S) 1 − S comes from the six sums S = Σ_I r_I r_Iᵀ.
 #[inline(always)]
-pub(super) fn nodal_forces(
+pub(super) fn nodal_forces<S: Sums>(
     x: &Nodal,
     gamma: &[[f64; 8]; 4],
     m: &[Vector3<f64>; 4],
@@ -130,9 +131,9 @@ pub(super) fn nodal_forces(
             *r -= centroid;
         }
     }
-    let s = |a: usize, b: usize| super::dot8(&r[a], &r[b]);
-    let (sxx, syy, szz) = (s(0, 0), s(1, 1), s(2, 2));
-    let (sxy, syz, szx) = (s(0, 1), s(1, 2), s(2, 0));
+    let [sxx, syy, szz, sxy] =
+        S::dot8x4([&r[0], &r[1], &r[2], &r[0]], [&r[0], &r[1], &r[2], &r[1]]);
+    let [syz, szx, ..] = S::dot8x4([&r[1], &r[2], &r[1], &r[2]], [&r[2], &r[0], &r[2], &r[0]]);
     let inertia = Matrix3::new(
         syy + szz,
         -sxy,

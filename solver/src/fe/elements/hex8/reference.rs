@@ -698,7 +698,13 @@ mod equivalence {
             for hg in controls() {
                 let (mut wide, mut base) = Default::default();
                 let a = hex.evaluate(&x, &v, &mut mat.clone(), &hg, &mut wide);
-                let b = hex.kernel(&x, &v, &mut mat.clone(), &hg, &mut base);
+                let b = hex.kernel::<_, super::super::sums::Portable>(
+                    &x,
+                    &v,
+                    &mut mat.clone(),
+                    &hg,
+                    &mut base,
+                );
                 assert_eq!(a, b, "case {index}");
                 assert_eq!(wide, base, "case {index}");
             }
