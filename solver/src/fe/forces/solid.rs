@@ -119,6 +119,11 @@ const STEP_FACTOR_TOLERANCE: f64 = 1e-9;
 /// per element (about a microsecond) does not pay for waking the thread pool.
 const PARALLEL_MIN_SOLIDS: usize = 256;
 
+/// Solids evaluated before their forces are added to the nodes: 512 × 600 bytes of
+/// forces stay in a core's L2 cache, and each chunk still splits into 16 parallel
+/// tasks of 32.
+const SCATTER_CHUNK: usize = 512;
+
 /// What a viewer shows of a hex8 element: its state at the centre at the last
 /// force evaluation ([`crate::fe::Simulation::solid_state`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -234,52 +239,81 @@ pub(crate) fn add_solid_forces(
 ) -> Result<(), SimError> {
     // Each element is evaluated on its own (on every core for a big mesh), then the
     // forces are added to the nodes in element order, on this thread: the sums are the
-    // same bits whatever the number of threads.
-    let evaluate = |solid: &mut Solid| solid.evaluate_at(at, dt);
-    if solids.len() >= PARALLEL_MIN_SOLIDS {
-        solids.par_iter_mut().with_min_len(32).for_each(evaluate);
-    } else {
-        solids.iter_mut().for_each(evaluate);
-    }
-    for solid in solids.iter() {
-        let element = solid.element;
-        let evaluated = solid.evaluated.as_ref().map_err(|e| match *e {
-            Hex8Error::Inverted { jacobian } => SimError::InvertedElement {
-                time: at.time,
-                element,
-                part: solid.part.clone(),
-                jacobian,
-            },
-            ref other => SimError::Element {
-                time: at.time,
-                element,
-                reason: other.to_string(),
-            },
-        })?;
-        forces.solid_dissipation += evaluated.dissipated;
-        let f = &solid.forces;
-        let nodal = &mut forces.nodal;
-        scatter_subtract(
-            &mut nodal[Category::Internal as usize],
-            &solid.nodes,
-            &f.stress,
-        );
-        scatter_subtract(
-            &mut nodal[Category::Hourglass as usize],
-            &solid.nodes,
-            &f.hourglass,
-        );
-        // Not compressing: the bulk-viscosity forces are zero, and subtracting zero
-        // changes no sum.
-        if f.compressing {
-            scatter_subtract(
-                &mut nodal[Category::Damping as usize],
-                &solid.nodes,
-                &f.bulk_viscosity,
-            );
+    // same bits whatever the number of threads. Done a chunk at a time, so that the
+    // forces are added while they are still in the cache (an element's are 600
+    // bytes; a whole mesh's would be read back from memory).
+    let parallel = solids.len() >= PARALLEL_MIN_SOLIDS;
+    let evaluate = |solids: &mut [Solid]| {
+        let one = |solid: &mut Solid| solid.evaluate_at(at, dt);
+        if parallel {
+            solids.par_iter_mut().with_min_len(32).for_each(one);
+        } else {
+            solids.iter_mut().for_each(one);
         }
-        stable.limit(evaluated.dt, || format!("elements[{element}] (hex8)"));
+    };
+    let mut start = 0;
+    while start < solids.len() {
+        let end = (start + SCATTER_CHUNK).min(solids.len());
+        evaluate(&mut solids[start..end]);
+        for solid in &solids[start..end] {
+            if let Err(e) = add_to_nodes(solid, at, forces, stable) {
+                // Every element still reports its state at x_n, as when all were
+                // evaluated before any was added.
+                evaluate(&mut solids[end..]);
+                return Err(e);
+            }
+        }
+        start = end;
     }
+    Ok(())
+}
+
+/// Adds one evaluated solid's forces to the nodes and limits the step, or turns its
+/// evaluation error into the engine's (naming element and time).
+#[inline]
+fn add_to_nodes(
+    solid: &Solid,
+    at: &State,
+    forces: &mut Forces,
+    stable: &mut StableStep,
+) -> Result<(), SimError> {
+    let element = solid.element;
+    let evaluated = solid.evaluated.as_ref().map_err(|e| match *e {
+        Hex8Error::Inverted { jacobian } => SimError::InvertedElement {
+            time: at.time,
+            element,
+            part: solid.part.clone(),
+            jacobian,
+        },
+        ref other => SimError::Element {
+            time: at.time,
+            element,
+            reason: other.to_string(),
+        },
+    })?;
+    forces.solid_dissipation += evaluated.dissipated;
+    let f = &solid.forces;
+    let nodal = &mut forces.nodal;
+    scatter_subtract(
+        &mut nodal[Category::Internal as usize],
+        &solid.nodes,
+        &f.stress,
+    );
+    scatter_subtract(
+        &mut nodal[Category::Hourglass as usize],
+        &solid.nodes,
+        &f.hourglass,
+    );
+    // Not compressing: the bulk-viscosity forces are zero, and subtracting zero
+    // changes no sum.
+    if f.compressing {
+        scatter_subtract(
+            &mut nodal[Category::Damping as usize],
+            &solid.nodes,
+            &f.bulk_viscosity,
+        );
+    }
+    stable.limit(evaluated.dt, || format!("elements[{element}] (hex8)"));
     Ok(())
 }
 
