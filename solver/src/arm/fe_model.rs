@@ -645,7 +645,7 @@ pub fn build(arm: &ArmModel, opts: &FeArmOptions) -> Result<FeArm, FeArmError> {
                     Some(&FleshSite {
                         humerus: v3(arm.data().landmarks.shoulder_centre_m) - axis_point,
                         forearm_skin: match &deformable {
-                            Some((mesh, _)) => mesh.envelope.clone(),
+                            Some((mesh, _)) => mesh.envelope,
                             None => forearm_envelope(arm, &DeformableArmParams::default())
                                 .map_err(|e| FeArmError::Option {
                                     field: "elbow",

@@ -352,7 +352,7 @@ mod tests {
             assert!((skin.level(x) - 1.0).abs() < 1e-12, "{}", skin.level(x));
             assert!(fr.across(x).1 > 0.0);
             let s = fr.along(x);
-            assert!(s >= 0.02 - 1e-12 && s <= 0.16 + 1e-12);
+            assert!((0.02 - 1e-12..=0.16 + 1e-12).contains(&s));
         }
         for f in &p.facets {
             let m: V3 = f.iter().map(|&i| p.points[i]).sum::<V3>() / 4.0;
