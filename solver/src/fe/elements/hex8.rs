@@ -270,7 +270,7 @@ pub fn from_nodal(n: &Nodal) -> [Vector3<f64>; 8] {
 
 // The kernel's helpers are written as plain loops over fixed-size arrays, not
 // with closures (`array::from_fn`, `map`): a closure handed to a library function
-// is not always inlined into the AVX-512/AVX2 copies of the kernel and then runs
+// is not always inlined into the AVX2 copy of the kernel and then runs
 // as an out-of-line baseline call per element.
 
 /// Σ_i a_i b_i over the eight nodes, summed as a vector unit does (lanes four
@@ -554,9 +554,9 @@ impl Hex8 {
         let mut f = Hex8Forces::default();
         let s = self.evaluate(&to_nodal(x), &to_nodal(v), law, hg, &mut f)?;
         let mut total = f.stress;
-        for k in 0..3 {
-            for i in 0..8 {
-                total[k][i] += f.bulk_viscosity[k][i] + f.hourglass[k][i];
+        for (k, row) in total.iter_mut().enumerate() {
+            for (i, t) in row.iter_mut().enumerate() {
+                *t += f.bulk_viscosity[k][i] + f.hourglass[k][i];
             }
         }
         Ok(Hex8Response {
@@ -580,12 +580,14 @@ impl Hex8 {
     /// moving them through a return value costs a copy of 600 bytes), the rest
     /// returned. On an error `forces` is unspecified. No heap allocation.
     ///
-    /// On x86-64 the kernel is compiled three times — for AVX-512, AVX2 and the
-    /// baseline SSE2 — and the widest the processor has runs: a row of eight nodes
-    /// is then one (AVX-512) or two (AVX2) registers instead of four. The three
-    /// give the same bits: the operations and their order are written out (the
-    /// sums of [`dot8`]), and Rust never fuses a multiply and an add, so the
-    /// wider units only do the same operations several at a time.
+    /// On x86-64 the kernel is compiled twice — for AVX2 and for the baseline
+    /// SSE2 — and the AVX2 copy runs where the processor has it: a row of eight
+    /// nodes is then two registers instead of four, and the eight-node sums are
+    /// AVX intrinsics (`sums.rs`). The two give the same results: the operations
+    /// and their order are written out (the sums of [`dot8`]), and Rust never fuses
+    /// a multiply and an add, so the wider unit only does the same operations
+    /// several at a time. (An AVX-512 copy was slower: the compiler vectorized it
+    /// with gathers.)
     #[inline]
     pub fn evaluate<L: SolidLaw>(
         &self,
