@@ -53,6 +53,7 @@ def main() -> int:
 def write_atomic(path: Path, data: bytes) -> None:
     """Writes into a temporary file beside `path`, then renames it into place."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    os.fchmod(fd, 0o644)  # mkstemp's 0600 would keep the figures from other readers
     with os.fdopen(fd, "wb") as f:
         f.write(data)
         f.flush()
