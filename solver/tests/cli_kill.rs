@@ -11,6 +11,8 @@
 //! and a summary the same but for its wall-clock figures (those that differ
 //! between two uninterrupted runs).
 
+mod cli_helpers;
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -23,10 +25,7 @@ const KILLS: usize = 20;
 const SEED: u64 = 0x5eed_0032_0300;
 
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("armsim-cli-kill-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    cli_helpers::tmp("cli-kill", tag)
 }
 
 fn command(out: &Path) -> Command {

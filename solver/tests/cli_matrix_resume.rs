@@ -7,6 +7,8 @@
 //! between two runs of the same work) and its figures byte for byte. "Not run
 //! again" is read from the files' modification times and armsim's log lines.
 
+mod cli_helpers;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -27,10 +29,7 @@ const SIMS: [&str; 9] = [
 ];
 
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("armsim-resume-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    cli_helpers::tmp("resume", tag)
 }
 
 fn matrix(out: &Path, extra: &[&str]) -> Command {

@@ -3,19 +3,15 @@
 //! read from `solver/data/upstream/paper_tables.json`) and from docs/model.md §4.3's formula for the
 //! balanced co-contraction, not from the code under test.
 
+mod cli_helpers;
+use cli_helpers::armsim;
+
 mod upstream;
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::Value;
-
-fn armsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_armsim"))
-        .args(args)
-        .output()
-        .expect("armsim runs")
-}
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -26,10 +22,7 @@ fn paper() -> Value {
 }
 
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("armsim-cli-model-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    cli_helpers::tmp("cli-model", tag)
 }
 
 #[test]

@@ -5,17 +5,13 @@
 //! the likely cause, and leave the history up to there with `"complete": false`;
 //! a normal run says `"complete": true`.
 
+mod cli_helpers;
+use cli_helpers::armsim;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::Value;
-
-fn armsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_armsim"))
-        .args(args)
-        .output()
-        .expect("run armsim")
-}
 
 fn summary(dir: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()

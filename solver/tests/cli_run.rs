@@ -1,23 +1,15 @@
 //! `armsim run` and `armsim matrix` through the built binary: the files they write
 //! and the summary keys of `docs/armsim.md`.
 
+mod cli_helpers;
+use cli_helpers::armsim;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use serde_json::Value;
 
-fn armsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_armsim"))
-        .args(args)
-        .output()
-        .expect("armsim runs")
-}
-
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("armsim-cli-run-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    cli_helpers::tmp("cli-run", tag)
 }
 
 fn summary(dir: &Path) -> serde_json::Map<String, Value> {

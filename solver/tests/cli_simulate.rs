@@ -5,19 +5,15 @@
 //! order) and its start values (co-contraction c_f = 0.02805232558139535, c_e =
 //! 0.05 at rest); the row count follows from the FMPy loop (docs/cosim.md).
 
+mod cli_helpers;
+use cli_helpers::armsim;
+
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use common::fmu_path;
-
-fn armsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_armsim"))
-        .args(args)
-        .output()
-        .expect("run armsim")
-}
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()

@@ -1,12 +1,14 @@
 //! The closed loop through the packaged FMU (`dist/NeuromuscularController.fmu`, built
 //! by `scripts/build_fmu.sh`, which `scripts/test.sh` runs before `cargo test`).
 
+mod cli_helpers;
+use cli_helpers::armsim;
+
 mod common;
 
 use std::path::PathBuf;
 
 use common::{fmu_path, with_xml};
-use std::process::Command;
 
 use solver::arm::ArmModel;
 use solver::cosim::fmu_link::FmuController;
@@ -17,10 +19,7 @@ use solver::scenario::{
 };
 
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("armsim-clfmu-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    cli_helpers::tmp("clfmu", tag)
 }
 
 fn run(id: u32, controller: ControllerChoice, stop: f64) -> RunResult {
@@ -110,13 +109,6 @@ fn a_missing_variable_or_a_parameter_the_fmu_refuses_is_a_clear_error() {
     // A good one still works afterwards (nothing global was left behind).
     assert!(FmuController::new(&fmu_path(), &params, 0.0, 1.0, inputs).is_ok());
     let _ = std::fs::remove_dir_all(&d);
-}
-
-fn armsim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_armsim"))
-        .args(args)
-        .output()
-        .expect("armsim runs")
 }
 
 #[test]

@@ -8,8 +8,10 @@
 //! `scenario::table3`, and the trace it makes gets 0.1° of seeded Gaussian noise, so
 //! the fit has to find the values again from data that do not contain them exactly.
 
+mod cli_helpers;
+use cli_helpers::armsim;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 use std::time::Instant;
 
 use serde_json::Value;
@@ -290,18 +292,8 @@ fn ki_over_half_a_second_is_not_identifiable() {
 
 // ---- through the binary -------------------------------------------------------
 
-fn armsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_armsim"))
-        .args(args)
-        .output()
-        .expect("armsim runs")
-}
-
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("armsim-fit-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    cli_helpers::tmp("fit", tag)
 }
 
 fn write_trace(path: &Path, time: &[f64], angle_deg: &[f64]) {

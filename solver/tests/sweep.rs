@@ -1,26 +1,18 @@
 //! `armsim sweep`: the designs' points, the study file's errors, and sweep.csv
 //! against separate `armsim run`s of the same points.
 
+mod cli_helpers;
+use cli_helpers::armsim;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use serde_json::{json, Value};
 
 use solver::scenario::ClosedLoopScenario;
 use solver::sweep::{grid, latin_hypercube, Study};
 
-fn armsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_armsim"))
-        .args(args)
-        .output()
-        .expect("armsim runs")
-}
-
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("armsim-sweep-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    cli_helpers::tmp("sweep", tag)
 }
 
 fn write_json(path: &Path, v: &Value) {
