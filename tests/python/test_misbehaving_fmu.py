@@ -33,9 +33,10 @@ import time
 
 import pytest
 
-# The armsim binary and the environment of an embedded pythonfmu interpreter
-# (LD_PRELOAD, PYTHONHOME, PYTHONPATH: the docstring of that file says why).
-from test_armsim_simulate import FMUS, _embedded_python_env, armsim  # noqa: F401 (a fixture)
+# The environment of an embedded pythonfmu interpreter (LD_PRELOAD, PYTHONHOME,
+# PYTHONPATH: the docstring of that file says why); the `armsim` fixture (the
+# binary) is conftest.py's.
+from test_armsim_simulate import FMUS, _embedded_python_env
 
 SOURCE = FMUS / "misbehaving.py"
 FAULT_TIME = 0.05
