@@ -389,3 +389,67 @@ fn points_runs_only_those_rows() {
     assert_eq!(peaks.len(), 3, "{all}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_sigma_max_point_equals_a_run_on_an_arm_file_with_that_sigma_max() {
+    // σ_max is the arm's (both groups' muscle material): a sweep point over it must
+    // be the run `armsim --arm FILE run` makes on the bundled arm.json with that
+    // value written into both materials — which also changes the capacities M_f,
+    // M_e the controller scales by. Two values either side of the arm's 0.5 MPa.
+    let d = tmp("sigma");
+    let bundled: Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("data/arm.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    let values = [0.35e6, 0.8e6];
+    let f = d.join("study.json");
+    write_json(
+        &f,
+        &json!({"scenario": 32, "stop_s": 0.3,
+                "grid": [{"name": "sigma_max", "values": values}]}),
+    );
+    let out = d.join("sweep");
+    let o = armsim(&[
+        "sweep",
+        f.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (header, rows) = read_csv(&out.join("sweep.csv"));
+    let (peak_c, final_c) = (
+        column(&header, "peak_angle_deg"),
+        column(&header, "final_angle_deg"),
+    );
+    let mut peaks = Vec::new();
+    for (k, &sigma) in values.iter().enumerate() {
+        let mut arm = bundled.clone();
+        arm["muscle_material"]["flexor"]["sigma_max"] = json!(sigma);
+        arm["muscle_material"]["extensor"]["sigma_max"] = json!(sigma);
+        let arm_file = d.join(format!("arm{k}.json"));
+        write_json(&arm_file, &arm);
+        let runs = d.join(format!("runs{k}"));
+        let o = armsim(&[
+            "--arm",
+            arm_file.to_str().unwrap(),
+            "run",
+            "32",
+            "--in-process",
+            "--stop",
+            "0.3",
+            "--out",
+            runs.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (peak, _, last, _, _) = run_figures(&runs.join("sim32"));
+        let num = |c: usize| rows[k][c].parse::<f64>().unwrap();
+        assert_eq!(num(peak_c), peak, "sigma_max {sigma}");
+        assert_eq!(num(final_c), last, "sigma_max {sigma}");
+        peaks.push(peak);
+    }
+    // And σ_max did reach the run: the two points differ.
+    assert_ne!(peaks[0], peaks[1]);
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -25,7 +25,7 @@ use rayon::prelude::*;
 
 use crate::arm::ArmModel;
 use crate::scenario::closed_loop::{self, ClosedLoopOptions, ClosedLoopScenario};
-use crate::scenario::parameters::Parameter;
+use crate::scenario::parameters::{self, Parameter};
 
 /// A parameter with its bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -115,7 +115,13 @@ impl Problem<'_> {
         for (b, &v) in self.bounds.iter().zip(x) {
             b.param.set_on_scenario(&mut s, v);
         }
-        let r = closed_loop::run_with(self.arm, &s, &self.options, |mut c| {
+        // σ_max lives in the arm: a copy of it for these values.
+        let own_arm = parameters::arm_with(
+            self.arm,
+            self.bounds.iter().map(|b| &b.param).zip(x.iter().copied()),
+        )?;
+        let arm = own_arm.as_ref().unwrap_or(self.arm);
+        let r = closed_loop::run_with(arm, &s, &self.options, |mut c| {
             for (b, &v) in self.bounds.iter().zip(x) {
                 b.param.set_on_controller(&mut c, v);
             }

@@ -8,17 +8,18 @@
 //! [`closed_loop::run_with`](crate::scenario::closed_loop::run_with) passes through
 //! its `adjust` hook. Either way the run is the one `armsim run` makes.
 //!
-//! Not here: the muscles' σ_max and the other material constants. They are the
-//! arm's data (`solver/data/arm.json`), from which the arm also derives the
-//! capacities M_f and M_e the controller scales by; varying them means another
-//! [`ArmModel`](crate::arm::ArmModel) per point (`armsim --arm FILE`), not a field
-//! of the scenario.
+//! The muscles' σ_max (`sigma_max`, both groups) is the arm's data
+//! (`solver/data/arm.json`), from which the arm also derives the capacities M_f and
+//! M_e the controller scales by: it is set on a copy of the arm ([`arm_with`]), so
+//! the muscles and the capacities change together. The other material constants are
+//! not here: `armsim --arm FILE` runs a whole study or fit on another arm.
 //!
 //! The scenario's fields go through the scenario rather than the controller's
 //! parameters because the arm derives more from them: c_e also sets the balanced
 //! flexor share c_f (`closed_loop::controller_params`), and the damper is a joint of
 //! the FE arm, not a controller parameter.
 
+use crate::arm::ArmModel;
 use crate::scenario::ClosedLoopScenario;
 
 /// Where a parameter lives.
@@ -31,6 +32,8 @@ enum Target {
     ElbowDamping,
     PulsePeak,
     PulseDuration,
+    /// σ_max of both muscle groups' material, on a copy of the arm.
+    SigmaMax,
     /// A field of `controller::Params`, by its name in `controller::PARAMETERS`.
     Controller(&'static str),
 }
@@ -78,7 +81,7 @@ const fn p(
 /// Every parameter. The default bounds span the values of Table 3 (kp up to 34, ki
 /// up to 97, kd up to 5.3), Table 2 (time constants 4.4–35 ms, delay 34 ms) and the
 /// rig (a 15 N, 80 ms pulse, docs/model.md §6) with room on either side.
-pub const PARAMETERS: [Parameter; 12] = [
+pub const PARAMETERS: [Parameter; 13] = [
     p("kp", "N m/rad", (0.0, 100.0), 0.0, false, None, Target::Kp),
     p(
         "ki",
@@ -126,6 +129,16 @@ pub const PARAMETERS: [Parameter; 12] = [
         true,
         None,
         Target::PulseDuration,
+    ),
+    // The arm's 0.5 MPa (docs/arm-model.md) within a factor of five either way.
+    p(
+        "sigma_max",
+        "Pa",
+        (0.1e6, 2.5e6),
+        0.0,
+        true,
+        None,
+        Target::SigmaMax,
     ),
     p(
         "t_de",
@@ -260,10 +273,11 @@ impl Parameter {
         Ok(())
     }
 
-    /// This parameter's value in the scenario and controller parameters a run would
-    /// use (the start of a fit, when not given).
-    pub fn get(&self, s: &ClosedLoopScenario, c: &controller::Params) -> f64 {
+    /// This parameter's value in the arm, scenario and controller parameters a run
+    /// would use (the start of a fit, when not given).
+    pub fn get(&self, arm: &ArmModel, s: &ClosedLoopScenario, c: &controller::Params) -> f64 {
         match self.target {
+            Target::SigmaMax => arm.data().muscle_material.flexor.sigma_max,
             Target::Kp => s.gains.kp,
             Target::Ki => s.gains.ki,
             Target::Kd => s.gains.kd,
@@ -285,7 +299,7 @@ impl Parameter {
             Target::ElbowDamping => s.elbow_damping_nms_per_rad = value,
             Target::PulsePeak => s.pulse_peak_n = value,
             Target::PulseDuration => s.pulse_duration_s = value,
-            Target::Controller(_) => {}
+            Target::SigmaMax | Target::Controller(_) => {}
         }
     }
 
@@ -295,6 +309,29 @@ impl Parameter {
             controller_field(field).set(c, value);
         }
     }
+}
+
+/// The arm a run with these values needs: a copy of `arm` with σ_max set on both
+/// muscle groups when `sigma_max` is among them (validated like any arm, so a bad
+/// value is an error naming it), else None (the run uses `arm` itself).
+pub fn arm_with<'a>(
+    arm: &ArmModel,
+    values: impl IntoIterator<Item = (&'a Parameter, f64)>,
+) -> Result<Option<ArmModel>, String> {
+    let mut data = None;
+    for (p, v) in values {
+        if p.target == Target::SigmaMax {
+            let d = data.get_or_insert_with(|| arm.data().clone());
+            d.muscle_material.flexor.sigma_max = v;
+            d.muscle_material.extensor.sigma_max = v;
+        }
+    }
+    data.map(|d| {
+        let sigma = d.muscle_material.flexor.sigma_max;
+        ArmModel::from_data(d, &format!("the arm with sigma_max = {sigma} Pa"))
+            .map_err(|e| e.to_string())
+    })
+    .transpose()
 }
 
 fn controller_field(name: &str) -> controller::Parameter {
@@ -351,11 +388,30 @@ mod tests {
     fn setting_a_parameter_reaches_the_run_and_reads_back() {
         let mut s = ClosedLoopScenario::table3(32).unwrap();
         let mut c = controller::Params::default();
+        let bundled = ArmModel::bundled().unwrap();
         for (i, fp) in PARAMETERS.iter().enumerate() {
             let v = 0.001 * (i + 1) as f64;
             fp.set_on_scenario(&mut s, v);
             fp.set_on_controller(&mut c, v);
-            assert_eq!(fp.get(&s, &c), v, "{}", fp.name);
+            let arm = arm_with(&bundled, [(fp, v)]).unwrap();
+            // Only σ_max needs an arm of its own.
+            assert_eq!(arm.is_some(), fp.name == "sigma_max", "{}", fp.name);
+            let arm = arm.unwrap_or_else(|| bundled.clone());
+            assert_eq!(fp.get(&arm, &s, &c), v, "{}", fp.name);
         }
+    }
+
+    #[test]
+    fn sigma_max_scales_both_groups_and_the_capacities_with_them() {
+        // Every active moment is a σ_max · PCSA · f_l · r sum (docs/model.md): twice
+        // σ_max gives twice M_f and M_e; the extensor's material changes too.
+        let arm = ArmModel::bundled().unwrap();
+        let s0 = arm.data().muscle_material.flexor.sigma_max;
+        let p = lookup("sigma_max").unwrap();
+        let twice = arm_with(&arm, [(&p, 2.0 * s0)]).unwrap().unwrap();
+        assert_eq!(twice.data().muscle_material.extensor.sigma_max, 2.0 * s0);
+        let (a, b) = (arm.capacities(0.05), twice.capacities(0.05));
+        assert!((b.m_f / a.m_f - 2.0).abs() < 1e-12, "{a:?} {b:?}");
+        assert!((b.m_e / a.m_e - 2.0).abs() < 1e-12, "{a:?} {b:?}");
     }
 }

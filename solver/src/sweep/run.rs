@@ -14,7 +14,7 @@ use serde_json::Value;
 use super::stability::{self, Stability};
 use super::study::Study;
 use crate::arm::ArmModel;
-use crate::scenario::closed_loop;
+use crate::scenario::{closed_loop, parameters};
 use crate::scenario::{ClosedLoopLoad, RunResult};
 
 /// A run's figures of merit.
@@ -86,12 +86,19 @@ pub fn run_point(arm: &ArmModel, study: &Study, k: usize) -> PointResult {
     for (p, &v) in study.parameters.iter().zip(&values) {
         p.set_on_scenario(&mut s, v);
     }
-    let r = closed_loop::run_with(arm, &s, &study.options, |mut c| {
-        for (p, &v) in study.parameters.iter().zip(&values) {
-            p.set_on_controller(&mut c, v);
+    // σ_max lives in the arm: a copy of it for this point (a bad value fails the point).
+    let own_arm = parameters::arm_with(arm, study.parameters.iter().zip(values.iter().copied()));
+    let r = match &own_arm {
+        Ok(own) => {
+            closed_loop::run_with(own.as_ref().unwrap_or(arm), &s, &study.options, |mut c| {
+                for (p, &v) in study.parameters.iter().zip(&values) {
+                    p.set_on_controller(&mut c, v);
+                }
+                c
+            })
         }
-        c
-    });
+        Err(e) => Err(crate::scenario::ScenarioError::Options(e.clone())),
+    };
     // The reference `run_with` holds (the same expression as there).
     let theta_ref = s.reference_deg.map_or(arm.theta0(), f64::to_radians);
     let one_line = |m: String| m.replace(['\n', '\r'], " ");
