@@ -5,6 +5,7 @@ mod cli_helpers;
 use cli_helpers::armsim;
 
 use std::path::{Path, PathBuf};
+use std::process::Output;
 
 use serde_json::{json, Value};
 
@@ -13,6 +14,17 @@ use solver::sweep::{grid, latin_hypercube, Study};
 
 fn tmp(tag: &str) -> PathBuf {
     cli_helpers::tmp("sweep", tag)
+}
+
+/// `armsim sweep STUDY --out OUT --quiet`.
+fn sweep(study: &Path, out: &Path) -> Output {
+    armsim(&[
+        "sweep",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ])
 }
 
 fn write_json(path: &Path, v: &Value) {
@@ -197,13 +209,7 @@ fn check_against_runs(
     let f = d.join("study.json");
     write_json(&f, study);
     let out = d.join("sweep");
-    let o = armsim(&[
-        "sweep",
-        f.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let o = sweep(&f, &out);
     // The study ran: a failed point is a row, not a failed command.
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.join("sweep.png").exists());
@@ -321,13 +327,7 @@ fn a_point_that_cannot_be_run_has_its_error_and_no_figures() {
                 "grid": [{"name": "kd", "values": [1, 2]}]}),
     );
     let out = d.join("sweep");
-    let o = armsim(&[
-        "sweep",
-        f.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let o = sweep(&f, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (_, rows) = read_csv(&out.join("sweep.csv"));
     assert_eq!(rows.len(), 2);
@@ -410,13 +410,7 @@ fn a_sigma_max_point_equals_a_run_on_an_arm_file_with_that_sigma_max() {
                 "grid": [{"name": "sigma_max", "values": values}]}),
     );
     let out = d.join("sweep");
-    let o = armsim(&[
-        "sweep",
-        f.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let o = sweep(&f, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (header, rows) = read_csv(&out.join("sweep.csv"));
     let (peak_c, final_c) = (
