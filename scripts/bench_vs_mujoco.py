@@ -4,8 +4,9 @@
 MuJoCo's myoElbow (MyoSuite's `myoelbow_1dof6muscles.xml`: one hinge, six muscles,
 at its own 2 ms step) with every control at 0.05, 2 s simulated, best of 5; and
 `armsim run 32` (the rigid arm, the controller through the packaged FMU at 1 ms,
-2 s), best of 5 by its summary's `wall_time_s`. Prints both real-time factors and
-their ratio. Installs `mujoco` and `myo-sim` (pinned) into the repository's .venv
+2 s), best of 5 by its summary's `wall_time_s`, with each integrator: `--integrator
+reduced` (the elbow angle as the one coordinate) and `--integrator fe` (the FE
+engine). Prints the real-time factors and the ratios to MuJoCo's. Installs `mujoco` and `myo-sim` (pinned) into the repository's .venv
 when they are missing; builds nothing: run `scripts/build_fmu.sh` and
 `cargo build --release -p solver --bin armsim` first (scripts/run.sh does both).
 
@@ -61,7 +62,7 @@ def mujoco_factor(repeat: int):
             "muscles": model.nu, "wall_s": best, "real_time_factor": SIMULATED_S / best}
 
 
-def armsim_factor(repeat: int, armsim: str, fmu: str):
+def armsim_factor(repeat: int, armsim: str, fmu: str, integrator: str):
     for path, what in [(armsim, "armsim (cargo build --release -p solver --bin armsim)"),
                        (fmu, "the FMU (scripts/build_fmu.sh)")]:
         if not Path(path).exists():
@@ -69,15 +70,16 @@ def armsim_factor(repeat: int, armsim: str, fmu: str):
     best = None
     with tempfile.TemporaryDirectory() as out:
         for _ in range(repeat):
-            p = subprocess.run([armsim, "run", "32", "--fmu", fmu, "--out", out],
-                               capture_output=True, text=True)
+            p = subprocess.run([armsim, "run", "32", "--fmu", fmu, "--out", out,
+                                "--integrator", integrator], capture_output=True, text=True)
             if p.returncode != 0:
-                sys.exit(f"bench_vs_mujoco: armsim run 32 failed: {p.stderr.strip()}")
+                sys.exit(f"bench_vs_mujoco: armsim run 32 --integrator {integrator} failed: "
+                         f"{p.stderr.strip()}")
             summary = json.loads((Path(out) / "sim32" / "summary.json").read_text())
             if best is None or summary["wall_time_s"] < best["wall_time_s"]:
                 best = summary
-    return {"wall_s": best["wall_time_s"], "fe_steps": best.get("fe_steps"),
-            "real_time_factor": SIMULATED_S / best["wall_time_s"]}
+    return {"integrator": integrator, "wall_s": best["wall_time_s"],
+            "steps": best.get("fe_steps"), "real_time_factor": SIMULATED_S / best["wall_time_s"]}
 
 
 def main() -> int:
@@ -90,15 +92,16 @@ def main() -> int:
         print(f"bench_vs_mujoco: --repeat {args.repeat}: must be at least 1", file=sys.stderr)
         return 1
     mj = mujoco_factor(args.repeat)
-    ours = armsim_factor(args.repeat, args.armsim, args.fmu)
+    ours = [armsim_factor(args.repeat, args.armsim, args.fmu, i) for i in ("reduced", "fe")]
     print(f"MuJoCo {mj['version']} myoElbow (1 DOF, {mj['muscles']} muscles, Δt = {mj['timestep_s'] * 1e3:g} ms, "
           f"{mj['steps']} steps): {mj['wall_s'] * 1e3:.2f} ms for {SIMULATED_S:g} s → {mj['real_time_factor']:.0f}× real time")
-    print(f"armsim run 32 (rigid arm, 12 muscles, FMU at 1 ms, {ours['fe_steps']} FE steps): "
-          f"{ours['wall_s'] * 1e3:.2f} ms for {SIMULATED_S:g} s → {ours['real_time_factor']:.0f}× real time")
-    print(f"ratio armsim / MuJoCo: {ours['real_time_factor'] / mj['real_time_factor']:.3f}")
+    for o in ours:
+        print(f"armsim run 32 --integrator {o['integrator']} (rigid arm, 12 muscles, FMU at 1 ms, "
+              f"{o['steps']} steps): {o['wall_s'] * 1e3:.2f} ms for {SIMULATED_S:g} s → "
+              f"{o['real_time_factor']:.0f}× real time, {o['real_time_factor'] / mj['real_time_factor']:.3f}× MuJoCo's")
     print(json.dumps({"mujoco": mj, "armsim": ours,
-                      "ratio": ours["real_time_factor"] / mj["real_time_factor"],
-                      "cpus": os.cpu_count()}))
+                      "ratios": {o["integrator"]: o["real_time_factor"] / mj["real_time_factor"] for o in ours},
+                      "cpus": os.cpu_count(), "load_average": os.getloadavg()}))
     return 0
 
 

@@ -405,3 +405,43 @@ fn compare_prints_the_figures_of_two_folders_and_draws_their_overlay() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--labels \"one\""));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_reduced_integrator_runs_the_rigid_hinge_and_refuses_the_deformable_arm() {
+    let d = tmp("reduced");
+    let out = d.join("results");
+    let o = armsim(&[
+        "run",
+        "32",
+        "--integrator",
+        "reduced",
+        "--in-process",
+        "--stop",
+        "0.2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out.join("sim32"));
+    assert_eq!(s["integrator"], Value::from("reduced"));
+    // One step per 1 ms communication step (the FE takes ten).
+    assert_eq!(s["fe_steps"].as_u64(), Some(200));
+    assert_eq!(s["complete"], Value::Bool(true));
+    // Simulation 33 is 32 on the deformable forearm: its hexahedra need the FE.
+    let o = armsim(&[
+        "run",
+        "33",
+        "--integrator",
+        "reduced",
+        "--in-process",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("a hexahedron") && err.contains("use the FE integrator"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -25,8 +25,10 @@
 use std::time::Instant;
 
 use crate::arm::contact_elbow::record::ElbowRecorder;
-use crate::arm::fe_model::{FeArm, ELBOW_JOINT, EXTENSOR_MATERIAL, FLEXOR_MATERIAL};
-use crate::fe::{SimError, Simulation, StepProfile};
+use crate::arm::fe_model::FeArm;
+use crate::fe::{ReducedSimulation, SimError, Simulation, StepProfile};
+
+pub use super::plant::{Integrator, Plant};
 
 /// Inputs of the controller for one macro step [rad].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,9 +70,9 @@ pub enum MasterError {
     Output { time: f64, message: String },
 }
 
-/// Called with the FE state at t = 0 and after every macro step (e.g. to write mesh
-/// files); an error stops the run.
-pub type Observer<'a> = dyn FnMut(&mut Simulation) -> Result<(), String> + 'a;
+/// Called with the arm at t = 0 and after every macro step (e.g. to write mesh
+/// files, through [`Plant::fe`]); an error stops the run.
+pub type Observer<'a> = dyn FnMut(&mut dyn Plant) -> Result<(), String> + 'a;
 
 /// A controller the master can drive. Implementations: the FMU
 /// ([`super::fmu_link::FmuController`]) and [`InProcessController`].
@@ -147,8 +149,12 @@ pub struct MasterOptions {
     pub stop: f64,
     /// The reference angle r [rad] (the posture to hold).
     pub reference: f64,
-    /// Time the FE step's phases (`fe::StepProfile`, in the trace's `fe_profile`).
+    /// Time the FE step's phases (`fe::StepProfile`, in the trace's `fe_profile`;
+    /// the FE integrator only).
     pub profile: bool,
+    /// The FE engine, or the elbow angle as the one coordinate (rigid lower arm,
+    /// revolute elbow).
+    pub integrator: Integrator,
     /// Stop the run when the elbow angle is further than this from the reference
     /// [rad], and say why: the loop diverged, and the text given here is the
     /// likely cause (e.g. the gains). None: no such check.
@@ -270,20 +276,34 @@ pub fn run_observed(
             message,
         }
     };
-    let mut sim = Simulation::new(&fe.model).map_err(fe_err(0.0))?;
-    if opts.profile {
-        sim.enable_profile();
-    }
+    let mut plant: Box<dyn Plant> = match opts.integrator {
+        Integrator::Fe => {
+            let mut sim = Simulation::new(&fe.model).map_err(fe_err(0.0))?;
+            if opts.profile {
+                sim.enable_profile();
+            }
+            Box::new(sim)
+        }
+        Integrator::Reduced => Box::new(ReducedSimulation::new(&fe.model).map_err(fe_err(0.0))?),
+    };
+    let sim = plant.as_mut();
     let mut tr = ClosedLoopTrace {
         muscle_force: vec![Vec::new(); fe.muscle_elements.len()],
         rig_spring_force: fe.rig.as_ref().map(|_| Vec::new()),
-        elbow: ElbowRecorder::new(fe, &sim),
+        elbow: sim.fe().and_then(|s| ElbowRecorder::new(fe, s)),
         ..ClosedLoopTrace::default()
     };
     let mut out = link.outputs().map_err(ctl_err(0.0))?;
-    record(&mut tr, &mut sim, fe, 0.0, &out).map_err(fe_err(0.0))?;
+    record(&mut tr, sim, fe, 0.0, &out).map_err(fe_err(0.0))?;
     let out_err = |time| move |message| MasterError::Output { time, message };
-    observe(&mut sim).map_err(out_err(0.0))?;
+    observe(sim).map_err(out_err(0.0))?;
+    // One clock reading per phase boundary: the end of one phase starts the next.
+    let mut mark = Instant::now();
+    let mut lap = |account: &mut f64| {
+        let now = Instant::now();
+        *account += (now - mark).as_secs_f64();
+        mark = now;
+    };
     for k in 0..n {
         let t = k as f64 * h;
         let t_next = if k + 1 == n {
@@ -292,15 +312,15 @@ pub fn run_observed(
             (k + 1) as f64 * h
         };
         let inputs = LinkInputs {
-            elbow_angle: sim.joint_report(ELBOW_JOINT).map_err(fe_err(t))?.angle,
+            elbow_angle: sim.elbow().map_err(fe_err(t))?.angle,
             elbow_angle_reference: opts.reference,
         };
-        let c0 = Instant::now();
+        lap(&mut tr.output_time_s);
         let stepped = link
             .do_step(t, t_next - t, inputs)
             .map_err(|m| (t, m))
             .and_then(|()| link.outputs().map_err(|m| (t_next, m)));
-        tr.controller_time_s += c0.elapsed().as_secs_f64();
+        lap(&mut tr.controller_time_s);
         out = match stepped {
             Ok(o) => o,
             Err((at, message)) => {
@@ -328,13 +348,10 @@ pub fn run_observed(
             tr.macro_steps = k;
             break;
         }
-        sim.set_group_activation(FLEXOR_MATERIAL, out.flexor_activation)
+        sim.set_activations(out.flexor_activation, out.extensor_activation)
             .map_err(fe_err(t))?;
-        sim.set_group_activation(EXTENSOR_MATERIAL, out.extensor_activation)
-            .map_err(fe_err(t))?;
-        let f0 = Instant::now();
         let advanced = sim.advance(t_next);
-        tr.fe_time_s += f0.elapsed().as_secs_f64();
+        lap(&mut tr.fe_time_s);
         if let Err(e) = advanced {
             // A numerical failure of the model, not of the coupling: keep what was
             // computed (the caller writes it, marked incomplete) and say why.
@@ -345,10 +362,8 @@ pub fn run_observed(
             tr.macro_steps = k;
             break;
         }
-        let o0 = Instant::now();
-        record(&mut tr, &mut sim, fe, t_next, &out).map_err(fe_err(t_next))?;
-        observe(&mut sim).map_err(out_err(t_next))?;
-        tr.output_time_s += o0.elapsed().as_secs_f64();
+        record(&mut tr, sim, fe, t_next, &out).map_err(fe_err(t_next))?;
+        observe(sim).map_err(out_err(t_next))?;
         if let Some(message) = fault_in_sample(&tr, opts) {
             // The sample at t_next is kept: it shows the fault.
             tr.stopped = Some(Stopped {
@@ -359,7 +374,8 @@ pub fn run_observed(
             break;
         }
     }
-    tr.fe_profile = sim.profile().cloned();
+    lap(&mut tr.output_time_s);
+    tr.fe_profile = sim.fe().and_then(|s| s.profile().cloned());
     if tr.stopped.is_none() {
         tr.macro_steps = n;
     }
@@ -418,12 +434,12 @@ fn fault_in_sample(tr: &ClosedLoopTrace, opts: &MasterOptions) -> Option<String>
 
 fn record(
     tr: &mut ClosedLoopTrace,
-    sim: &mut Simulation,
+    sim: &mut dyn Plant,
     fe: &FeArm,
     t: f64,
     out: &LinkOutputs,
 ) -> Result<(), SimError> {
-    let joint = sim.joint_report(ELBOW_JOINT)?;
+    let joint = sim.elbow()?;
     tr.time.push(t);
     tr.angle.push(joint.angle);
     tr.angular_velocity.push(joint.angular_velocity);
@@ -441,7 +457,7 @@ fn record(
     if let (Some(rig), Some(f)) = (&fe.rig, tr.rig_spring_force.as_mut()) {
         f.push(sim.element_force(rig.spring_element)?);
     }
-    if let Some(e) = tr.elbow.as_mut() {
+    if let (Some(e), Some(sim)) = (tr.elbow.as_mut(), sim.fe()) {
         e.record(sim)?;
     }
     let energies = sim.energies();
@@ -513,6 +529,7 @@ mod tests {
             stop: 0.05,
             reference: arm.theta0(),
             profile: false,
+            integrator: Integrator::Fe,
             max_deviation: None,
         };
         let tr = run(&fe, &mut link, &opts).expect("a failure mid-run is not an error");

@@ -24,7 +24,8 @@ use crate::arm::deformable::DeformableArmParams;
 use crate::arm::fe_model::{self, ElbowDrive, FeArmOptions, LowerArmModel, VolunteerRig};
 use crate::arm::ArmModel;
 use crate::cosim::master::{
-    self, ClosedLoopTrace, ControllerLink, InProcessController, LinkInputs, MasterOptions,
+    self, ClosedLoopTrace, ControllerLink, InProcessController, Integrator, LinkInputs,
+    MasterOptions,
 };
 
 /// docs/model.md §4.3 / paper text: 5 % extensor co-contraction in 26–34.
@@ -368,6 +369,9 @@ pub struct ClosedLoopOptions {
     pub mesh: Option<(std::path::PathBuf, f64)>,
     /// Time the FE step's phases: the summary gets `fe_profile` (`armsim bench`).
     pub profile: bool,
+    /// The FE engine (default) or the elbow angle as the one coordinate
+    /// (`armsim run --integrator reduced`: rigid lower arm, revolute elbow).
+    pub integrator: Integrator,
     /// Show a bar of the simulated time on stderr (`armsim run`; drawn only when
     /// stderr is a terminal): a deformable run takes minutes.
     pub progress: bool,
@@ -391,6 +395,7 @@ impl Default for ClosedLoopOptions {
             elbow: None,
             mesh: None,
             profile: false,
+            integrator: Integrator::Fe,
             progress: false,
             fmu_timeout: None,
         }
@@ -537,23 +542,23 @@ pub fn run_with(
             stop,
             reference,
             profile: opts.profile,
+            integrator: opts.integrator,
             max_deviation: divergence_check(s, opts),
         },
         &mut |sim| {
-            run_output::show_time(&bar, sim);
+            run_output::show_time(&bar, sim.time());
             if let Some(t_off) = s.elbow_damper_off_at_s {
                 // At the first macro-step boundary at or after t_off (within
                 // round-off of the boundaries' times); the sample there was taken
                 // with the damper still on.
                 if !damper_switched && sim.time() >= t_off - 1e-9 {
-                    sim.set_joint_damping(fe_model::ELBOW_JOINT, 0.0)
-                        .map_err(|e| e.to_string())?;
+                    sim.set_elbow_damping(0.0).map_err(|e| e.to_string())?;
                     damper_switched = true;
                 }
             }
-            match mesh.as_mut() {
-                Some(w) => w.observe(sim).map_err(|e| e.to_string()),
-                None => Ok(()),
+            match (mesh.as_mut(), sim.fe()) {
+                (Some(w), Some(sim)) => w.observe(sim).map_err(|e| e.to_string()),
+                _ => Ok(()),
             }
         },
     )
@@ -672,6 +677,13 @@ fn summarize(
     }
     m.insert("hand_mass".into(), json!(s.hand_mass));
     m.insert("controller".into(), json!(link));
+    m.insert(
+        "integrator".into(),
+        json!(match opts.integrator {
+            Integrator::Fe => "fe",
+            Integrator::Reduced => "reduced",
+        }),
+    );
     m.insert(
         "gains".into(),
         json!({"kp": s.gains.kp, "ki": s.gains.ki, "kd": s.gains.kd}),

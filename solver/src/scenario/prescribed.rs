@@ -127,7 +127,7 @@ pub fn run_prescribed(
             });
             break;
         }
-        run_output::show_time(&bar, &sim);
+        run_output::show_time(&bar, sim.time());
         if let Some(w) = mesh.as_mut() {
             w.observe(&mut sim).map_err(mesh_err)?;
         }

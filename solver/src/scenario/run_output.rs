@@ -8,7 +8,6 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::ScenarioError;
 use crate::arm::fe_model::FeArm;
-use crate::fe::Simulation;
 use crate::report::mesh::PeriodicMeshWriter;
 
 /// A bar of the simulated milliseconds up to `stop` [s] if `show` (indicatif draws
@@ -26,9 +25,13 @@ pub(crate) fn simulated_time_bar(stop: f64, show: bool) -> ProgressBar {
     bar
 }
 
-/// Moves the bar to the simulation's time.
-pub(crate) fn show_time(bar: &ProgressBar, sim: &Simulation) {
-    bar.set_position((sim.time() * 1e3).round() as u64);
+/// Moves the bar to the simulation's time (nothing for a hidden bar: a closed
+/// loop calls this every millisecond, and indicatif's update costs about as
+/// much as a step of the rigid arm in reduced coordinates).
+pub(crate) fn show_time(bar: &ProgressBar, time: f64) {
+    if !bar.is_hidden() {
+        bar.set_position((time * 1e3).round() as u64);
+    }
 }
 
 /// The mesh series `mesh` asks for (folder, interval [s]) of the deformable lower

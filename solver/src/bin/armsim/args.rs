@@ -7,6 +7,7 @@ use std::time::Duration;
 use serde_json::{json, Value};
 
 use solver::arm::ArmModel;
+use solver::cosim::plant::Integrator;
 
 use solver::scenario::{
     ClosedLoopOptions, ControllerChoice, ElbowJoint, Gains, LowerArm, RunOptions,
@@ -85,6 +86,12 @@ pub(crate) struct RunArgs {
     /// Closed loop: link the controller crate directly instead of loading the FMU.
     #[arg(long, conflicts_with = "fmu")]
     in_process: bool,
+    /// Closed loop: how the arm is integrated. `fe`: the explicit FE engine (every
+    /// body free, the elbow a penalty joint, steps of at most --dt). `reduced`: the
+    /// elbow angle as the one coordinate, steps set by stability alone (rigid lower
+    /// arm and revolute elbow only; --dt does not apply).
+    #[arg(long, value_enum, default_value_t = IntegratorArg::Fe)]
+    integrator: IntegratorArg,
     /// Closed loop: PID gains instead of the scenario's, as kp,ki,kd.
     #[arg(long, value_name = "KP,KI,KD")]
     gains: Option<String>,
@@ -123,6 +130,12 @@ impl ArmChoiceArgs {
     pub(crate) fn elbow(&self) -> Option<ElbowJoint> {
         self.elbow.map(ElbowArg::table3)
     }
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum IntegratorArg {
+    Fe,
+    Reduced,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -216,6 +229,10 @@ impl RunArgs {
                 elbow: self.arm.elbow(),
                 mesh: None,
                 profile: false,
+                integrator: match self.integrator {
+                    IntegratorArg::Fe => Integrator::Fe,
+                    IntegratorArg::Reduced => Integrator::Reduced,
+                },
                 progress: false,
                 fmu_timeout,
             },
@@ -249,6 +266,7 @@ impl RunArgs {
             "elbow": elbow.map(|e| format!("{e:?}").to_lowercase()),
             "mesh_every_s": self.mesh_every,
             "elbow_damping_nms_per_rad": self.elbow_damping,
+            "integrator": format!("{:?}", self.integrator).to_lowercase(),
         })
     }
 

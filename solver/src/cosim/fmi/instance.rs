@@ -258,9 +258,39 @@ impl Instance {
                 }
             }
         };
+        self.finish(function, raw, mark)
+            .map(|status| (status, value))
+    }
+
+    /// Runs `call` on this thread with borrowed arguments (no copy of them) when
+    /// no watchdog is set; None with a watchdog, whose worker needs owned
+    /// arguments ([`Self::call_with`]).
+    fn call_here(
+        &mut self,
+        function: &'static str,
+        call: impl FnOnce(&Loaded, fmi2Component) -> fmi2Status,
+    ) -> Option<Result<Status, FmiError>> {
+        if self.watchdog.is_some() {
+            return None;
+        }
+        Some(self.usable(function).and_then(|()| {
+            let mark = self.sink.len();
+            let raw = call(&self.loaded, self.component);
+            self.finish(function, raw, mark)
+        }))
+    }
+
+    /// The status of a call that returned `raw`, with the messages logged since
+    /// `mark` if it failed.
+    fn finish(
+        &mut self,
+        function: &'static str,
+        raw: fmi2Status,
+        mark: usize,
+    ) -> Result<Status, FmiError> {
         let status = Status::from_raw(raw);
         if status.is_success() {
-            return Ok((status, value));
+            return Ok(status);
         }
         self.phase = match status {
             Status::Fatal => Phase::Fatal,
@@ -385,6 +415,13 @@ impl Instance {
     /// fmi2SetReal.
     pub fn set_real(&mut self, vrs: &[ValueReference], values: &[f64]) -> Result<(), FmiError> {
         Self::check_len("fmi2SetReal", vrs.len(), values.len())?;
+        // SAFETY: live component; both arrays hold `vrs.len()` elements.
+        let here = self.call_here("fmi2SetReal", |l, comp| unsafe {
+            (l.api.set_real)(comp, vrs.as_ptr(), vrs.len(), values.as_ptr())
+        });
+        if let Some(done) = here {
+            return done.map(drop);
+        }
         let (vrs, values) = (vrs.to_vec(), values.to_vec());
         // SAFETY: live component; both arrays hold `vrs.len()` elements.
         self.call("fmi2SetReal", move |l, comp| unsafe {
@@ -396,6 +433,14 @@ impl Instance {
     /// fmi2GetReal.
     pub fn get_real(&mut self, vrs: &[ValueReference], values: &mut [f64]) -> Result<(), FmiError> {
         Self::check_len("fmi2GetReal", vrs.len(), values.len())?;
+        // SAFETY: live component; both arrays hold `vrs.len()` elements and
+        // `values` is writable.
+        let here = self.call_here("fmi2GetReal", |l, comp| unsafe {
+            (l.api.get_real)(comp, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+        });
+        if let Some(done) = here {
+            return done.map(drop);
+        }
         let vrs = vrs.to_vec();
         let (_, read) = self.call_with("fmi2GetReal", move |l, comp| {
             let mut out = vec![0.0; vrs.len()];

@@ -6,6 +6,7 @@
 
 use std::ffi::{c_char, c_uint, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use super::error::{LogMessage, Status};
@@ -14,6 +15,9 @@ use super::error::{LogMessage, Status};
 #[derive(Debug, Default)]
 pub(crate) struct LogSink {
     messages: Mutex<Vec<LogMessage>>,
+    /// `messages.len()`, readable without the lock: the master takes a mark
+    /// before every FMI call, and most calls log nothing.
+    count: AtomicUsize,
     echo: bool,
 }
 
@@ -21,6 +25,7 @@ impl LogSink {
     pub(crate) fn new(echo: bool) -> Self {
         LogSink {
             messages: Mutex::new(Vec::new()),
+            count: AtomicUsize::new(0),
             echo,
         }
     }
@@ -29,18 +34,15 @@ impl LogSink {
         if self.echo {
             eprintln!("{}: {m}", m.instance);
         }
-        self.messages
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .push(m);
+        let mut messages = self.messages.lock().unwrap_or_else(|e| e.into_inner());
+        messages.push(m);
+        // Under the lock, so a mark never counts a message `since` cannot see.
+        self.count.store(messages.len(), Ordering::Release);
     }
 
     /// The number of messages so far (a mark for [`LogSink::since`]).
     pub(crate) fn len(&self) -> usize {
-        self.messages
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .len()
+        self.count.load(Ordering::Acquire)
     }
 
     /// The messages logged after `mark`.

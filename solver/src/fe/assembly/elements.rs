@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use crate::fe::assembly::{Elements, NodeTally, Slot};
 use crate::fe::elements::beam::Beam;
 use crate::fe::elements::hex8::{to_nodal, Hex8, HourglassControl};
-use crate::fe::elements::muscle::{MuscleGeometry, MuscleState};
+use crate::fe::elements::muscle::{LawConstants, MuscleGeometry, MuscleState};
 use crate::fe::elements::spring::Discrete;
 use crate::fe::error::SimError;
 use crate::fe::forces::beam::BeamElement;
@@ -78,17 +78,19 @@ impl Elements {
                         tally.used[*k] = true;
                     }
                 }
+                let geometry = MuscleGeometry {
+                    pcsa: *pcsa,
+                    l_opt: *l_opt,
+                    c_sh: *c_sh,
+                };
                 self.muscles.push(Muscle {
                     element: i,
                     name: name.clone(),
                     group: group.clone(),
                     path,
                     material: mat.clone(),
-                    geometry: MuscleGeometry {
-                        pcsa: *pcsa,
-                        l_opt: *l_opt,
-                        c_sh: *c_sh,
-                    },
+                    constants: LawConstants::new(&geometry, mat),
+                    geometry,
                     activation: *activation,
                     length: 0.0,
                     velocity: 0.0,

@@ -76,29 +76,92 @@ impl MuscleMaterial {
     }
 }
 
+// The laws below are written once, on the reciprocals and quotients of their
+// constants ([`LawConstants`]): an integrator computes those once per muscle and
+// evaluates the laws with multiplications; the one-off functions compute them per
+// call.
+
 /// Force–length relation of the contractile element (docs/model.md §3):
 /// f_L = exp(−((l/l_opt − 1)/C_sh)²).
 pub fn force_length(l: f64, l_opt: f64, c_sh: f64) -> f64 {
-    let s = (l / l_opt - 1.0) / c_sh;
-    (-s * s).exp()
+    force_length_with_slope(l, &LengthConstants::new(l_opt, c_sh)).0
 }
 
 /// d f_L / d l.
 pub fn force_length_slope(l: f64, l_opt: f64, c_sh: f64) -> f64 {
-    let s = (l / l_opt - 1.0) / c_sh;
-    -2.0 * s / (c_sh * l_opt) * (-s * s).exp()
+    force_length_with_slope(l, &LengthConstants::new(l_opt, c_sh)).1
+}
+
+/// 1/l_opt, 1/C_sh and −2/(C_sh l_opt).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct LengthConstants {
+    inv_l_opt: f64,
+    inv_c_sh: f64,
+    slope_scale: f64,
+}
+
+impl LengthConstants {
+    fn new(l_opt: f64, c_sh: f64) -> LengthConstants {
+        LengthConstants {
+            inv_l_opt: 1.0 / l_opt,
+            inv_c_sh: 1.0 / c_sh,
+            slope_scale: -2.0 / (c_sh * l_opt),
+        }
+    }
+}
+
+/// (f_L, d f_L / d l) with one exponential.
+#[inline]
+fn force_length_with_slope(l: f64, c: &LengthConstants) -> (f64, f64) {
+    let s = (l * c.inv_l_opt - 1.0) * c.inv_c_sh;
+    let e = (-s * s).exp();
+    (e, c.slope_scale * s * e)
 }
 
 /// Force–velocity relation (docs/model.md §3) of the normalised velocity v = V / V_max
 /// (lengthening positive): 0 for v ≤ −1; (1 + v)/(1 − v/C_short) for −1 < v ≤ 0
 /// (concentric); (1 + v·C_mvl/C_leng)/(1 + v/C_leng) for v > 0 (eccentric).
 pub fn force_velocity(v: f64, m: &MuscleMaterial) -> f64 {
+    force_velocity_with(v, &VelocityConstants::new(m))
+}
+
+/// 1/C_short, C_mvl/C_leng and 1/C_leng.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct VelocityConstants {
+    inv_c_short: f64,
+    mvl_per_leng: f64,
+    inv_c_leng: f64,
+}
+
+impl VelocityConstants {
+    fn new(m: &MuscleMaterial) -> VelocityConstants {
+        VelocityConstants {
+            inv_c_short: 1.0 / m.c_short,
+            mvl_per_leng: m.c_mvl / m.c_leng,
+            inv_c_leng: 1.0 / m.c_leng,
+        }
+    }
+}
+
+/// f_V with one division; the branch is a select (the lagged velocity of an
+/// explicit step changes sign often, which a jump would mispredict).
+#[inline]
+fn force_velocity_with(v: f64, c: &VelocityConstants) -> f64 {
+    let concentric = v <= 0.0;
+    let num = if concentric {
+        1.0 + v
+    } else {
+        1.0 + v * c.mvl_per_leng
+    };
+    let den = if concentric {
+        1.0 - v * c.inv_c_short
+    } else {
+        1.0 + v * c.inv_c_leng
+    };
     if v <= -1.0 {
         0.0
-    } else if v <= 0.0 {
-        (1.0 + v) / (1.0 - v / m.c_short)
     } else {
-        (1.0 + v * m.c_mvl / m.c_leng) / (1.0 + v / m.c_leng)
+        num / den
     }
 }
 
@@ -125,23 +188,43 @@ pub fn force_velocity_max_slope(m: &MuscleMaterial) -> f64 {
 /// σ_pe = σ_max/(exp(C_pe) − 1)·(exp((C_pe/PE_max)(l/l_opt − 1)) − 1) for l > l_opt,
 /// and 0 for l ≤ l_opt (the passive element does not push).
 pub fn parallel_elastic(l: f64, l_opt: f64, m: &MuscleMaterial) -> f64 {
-    let strain = l / l_opt - 1.0;
-    if strain <= 0.0 {
-        0.0
-    } else {
-        m.sigma_max / (m.c_pe.exp() - 1.0) * ((m.c_pe / m.pe_max * strain).exp() - 1.0)
-    }
+    parallel_elastic_with_slope(l, &ElasticConstants::new(l_opt, m)).0
 }
 
 /// d σ_pe / d l.
 pub fn parallel_elastic_slope(l: f64, l_opt: f64, m: &MuscleMaterial) -> f64 {
-    let strain = l / l_opt - 1.0;
+    parallel_elastic_with_slope(l, &ElasticConstants::new(l_opt, m)).1
+}
+
+/// 1/l_opt, σ_max/(exp(C_pe) − 1), C_pe/PE_max and C_pe/(PE_max l_opt).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct ElasticConstants {
+    inv_l_opt: f64,
+    scale: f64,
+    rate: f64,
+    slope_rate: f64,
+}
+
+impl ElasticConstants {
+    fn new(l_opt: f64, m: &MuscleMaterial) -> ElasticConstants {
+        ElasticConstants {
+            inv_l_opt: 1.0 / l_opt,
+            scale: m.sigma_max / (m.c_pe.exp() - 1.0),
+            rate: m.c_pe / m.pe_max,
+            slope_rate: m.c_pe / m.pe_max / l_opt,
+        }
+    }
+}
+
+/// (σ_pe, d σ_pe / d l), the exponential evaluated once.
+#[inline]
+fn parallel_elastic_with_slope(l: f64, c: &ElasticConstants) -> (f64, f64) {
+    let strain = l * c.inv_l_opt - 1.0;
     if strain <= 0.0 {
-        0.0
+        (0.0, 0.0)
     } else {
-        m.sigma_max / (m.c_pe.exp() - 1.0)
-            * (m.c_pe / m.pe_max / l_opt)
-            * (m.c_pe / m.pe_max * strain).exp()
+        let e = (c.rate * strain).exp();
+        (c.scale * (e - 1.0), c.scale * c.slope_rate * e)
     }
 }
 
@@ -207,31 +290,106 @@ pub fn muscle_force(
     geom: &MuscleGeometry,
     m: &MuscleMaterial,
 ) -> MuscleState {
-    let vmax = max_velocity(geom.l_opt, m);
-    let v = velocity / vmax;
-    let f_l = force_length(l, geom.l_opt, geom.c_sh);
-    let f_v = force_velocity(v, m);
-    let sigma_c = activation * f_l * f_v * m.sigma_max;
-    let sigma_pe = parallel_elastic(l, geom.l_opt, m);
-    let sigma_d = parallel_damping(velocity, geom.l_opt, m);
-    let total = (sigma_c + sigma_pe + sigma_d) * geom.pcsa;
-    let stiffness = (geom.pcsa
-        * (activation * m.sigma_max * f_v * force_length_slope(l, geom.l_opt, geom.c_sh)
-            + parallel_elastic_slope(l, geom.l_opt, m)))
-    .abs();
-    let damping_coefficient = geom.pcsa
-        * (activation * m.sigma_max * f_l * force_velocity_max_slope(m) / vmax
-            + m.damping / geom.l_opt);
-    let (force, damping_force) = if total > 0.0 {
-        (total, sigma_d * geom.pcsa)
-    } else {
-        (0.0, 0.0)
-    };
-    MuscleState {
-        force,
-        damping_force,
-        stiffness,
-        damping_coefficient,
+    let c = LawConstants::new(geom, m);
+    muscle_parts(l, velocity, &c).state(activation, geom, m, &c)
+}
+
+/// The reciprocals and quotients of a muscle's constants that every evaluation of
+/// its law needs: computed once per muscle by an integrator ([`muscle_force`]
+/// computes them per call).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LawConstants {
+    length: LengthConstants,
+    velocity: VelocityConstants,
+    elastic: ElasticConstants,
+    inv_v_max: f64,
+    /// max d f_V/d v / V_max.
+    fv_max_slope_per_v_max: f64,
+    damping_per_length: f64,
+}
+
+impl LawConstants {
+    pub fn new(geom: &MuscleGeometry, m: &MuscleMaterial) -> LawConstants {
+        LawConstants {
+            length: LengthConstants::new(geom.l_opt, geom.c_sh),
+            velocity: VelocityConstants::new(m),
+            elastic: ElasticConstants::new(geom.l_opt, m),
+            inv_v_max: 1.0 / max_velocity(geom.l_opt, m),
+            fv_max_slope_per_v_max: force_velocity_max_slope(m) / max_velocity(geom.l_opt, m),
+            damping_per_length: m.damping / geom.l_opt,
+        }
+    }
+}
+
+/// What the law takes from the length and the velocity, before the activation
+/// scales its contractile part: a new activation at the same state needs only
+/// [`MuscleParts::state`], not the exponentials again.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MuscleParts {
+    pub f_l: f64,
+    pub f_v: f64,
+    pub f_l_slope: f64,
+    pub sigma_pe: f64,
+    pub sigma_pe_slope: f64,
+    pub sigma_d: f64,
+}
+
+/// The activation-free parts of the law at length `l` and lengthening velocity.
+#[inline]
+pub fn muscle_parts(l: f64, velocity: f64, c: &LawConstants) -> MuscleParts {
+    let (f_l, f_l_slope) = force_length_with_slope(l, &c.length);
+    let (sigma_pe, sigma_pe_slope) = parallel_elastic_with_slope(l, &c.elastic);
+    MuscleParts {
+        f_l,
+        f_v: force_velocity_with(velocity * c.inv_v_max, &c.velocity),
+        f_l_slope,
+        sigma_pe,
+        sigma_pe_slope,
+        sigma_d: c.damping_per_length * velocity,
+    }
+}
+
+impl MuscleParts {
+    /// The response at `activation`.
+    #[inline]
+    pub fn state(
+        &self,
+        activation: f64,
+        geom: &MuscleGeometry,
+        m: &MuscleMaterial,
+        c: &LawConstants,
+    ) -> MuscleState {
+        let force = self.force(activation, geom, m);
+        let stiffness = (geom.pcsa
+            * (activation * m.sigma_max * self.f_v * self.f_l_slope + self.sigma_pe_slope))
+            .abs();
+        let damping_coefficient = geom.pcsa
+            * (activation * m.sigma_max * self.f_l * c.fv_max_slope_per_v_max
+                + c.damping_per_length);
+        // A clamped (slack) muscle carries no damping either.
+        let damping_force = if force > 0.0 {
+            self.sigma_d * geom.pcsa
+        } else {
+            0.0
+        };
+        MuscleState {
+            force,
+            damping_force,
+            stiffness,
+            damping_coefficient,
+        }
+    }
+
+    /// The force alone at `activation`: (σ_c + σ_pe + σ_d)·PCSA, clamped at 0.
+    #[inline]
+    pub fn force(&self, activation: f64, geom: &MuscleGeometry, m: &MuscleMaterial) -> f64 {
+        let sigma_c = activation * self.f_l * self.f_v * m.sigma_max;
+        let total = (sigma_c + self.sigma_pe + self.sigma_d) * geom.pcsa;
+        if total > 0.0 {
+            total
+        } else {
+            0.0
+        }
     }
 }
 
@@ -246,23 +404,24 @@ pub struct PathPoint {
 /// polyline (so that the force on point j is −F·∂l/∂x_j for a tension F).
 /// Writes the gradients into `gradients` (same length as `points`); returns
 /// (length, velocity), or None if two consecutive points coincide.
+#[inline]
 pub fn polyline(points: &[PathPoint], gradients: &mut [Vector3<f64>]) -> Option<(f64, f64)> {
     let mut length = 0.0;
     let mut velocity = 0.0;
-    for g in gradients.iter_mut() {
-        *g = Vector3::zeros();
-    }
-    for j in 0..points.len() - 1 {
-        let d = points[j + 1].position - points[j].position;
+    let gradients = &mut gradients[..points.len()];
+    gradients[0] = Vector3::zeros();
+    for (j, pair) in points.windows(2).enumerate() {
+        let d = pair[1].position - pair[0].position;
         let len = d.norm();
         if len.is_nan() || len <= 0.0 {
             return None;
         }
-        let e = d / len;
+        // One division per segment: the unit vector by the reciprocal.
+        let e = d * (1.0 / len);
         length += len;
-        velocity += e.dot(&(points[j + 1].velocity - points[j].velocity));
+        velocity += e.dot(&(pair[1].velocity - pair[0].velocity));
         gradients[j] -= e;
-        gradients[j + 1] += e;
+        gradients[j + 1] = e;
     }
     Some((length, velocity))
 }

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 
 use crate::fe::elements::muscle::{
-    muscle_force, polyline, MuscleGeometry, MuscleMaterial, MuscleState, PathPoint,
+    muscle_parts, polyline, LawConstants, MuscleGeometry, MuscleMaterial, MuscleState, PathPoint,
 };
 use crate::fe::error::SimError;
 use crate::fe::forces::{Forces, PointRef, State};
@@ -24,6 +24,8 @@ pub struct Muscle {
     pub path: Vec<PointRef>,
     pub material: MuscleMaterial,
     pub geometry: MuscleGeometry,
+    /// The law's reciprocals of `material` and `geometry` (`LawConstants::new`).
+    pub constants: LawConstants,
     pub activation: f64,
     /// At the last force evaluation: length [m], lengthening velocity [m/s], response.
     pub length: f64,
@@ -53,7 +55,12 @@ pub(crate) fn add_muscle_forces(
                 reason: "two consecutive points of the muscle path coincide".into(),
             });
         };
-        let state = muscle_force(m.activation, length, velocity, &m.geometry, &m.material);
+        let state = muscle_parts(length, velocity, &m.constants).state(
+            m.activation,
+            &m.geometry,
+            &m.material,
+            &m.constants,
+        );
         // Force on point j is −F ∂l/∂x_j (the muscle pulls its points together).
         forces.apply_axial(
             at.bodies,
@@ -98,6 +105,14 @@ mod tests {
                 l_opt: 0.2,
                 c_sh: 0.5,
             },
+            constants: LawConstants::new(
+                &MuscleGeometry {
+                    pcsa: 1e-4,
+                    l_opt: 0.2,
+                    c_sh: 0.5,
+                },
+                &MuscleMaterial::table2_flexor(),
+            ),
             activation,
             length: 0.0,
             velocity: 0.0,

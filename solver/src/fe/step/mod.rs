@@ -14,6 +14,8 @@ pub mod profile;
 pub(crate) mod time_step;
 pub(crate) mod update;
 
+pub(crate) use checks::check_energy;
 pub use checks::ENERGY_DRIFT_GRACE_STEPS;
 pub use profile::{PhaseTime, StepProfile};
-pub(crate) use time_step::{inverse_mass, StableStep};
+pub(crate) use time_step::{choose_dt, inverse_mass, StableStep};
+pub(crate) use update::{jump_weight, whole_step};
