@@ -204,6 +204,7 @@ fn check_against_runs(
     points: &[(f64, f64)],
     study: &Value,
     stop: &str,
+    run_args: &[&str],
 ) -> Vec<Vec<String>> {
     let d = tmp(tag);
     let f = d.join("study.json");
@@ -245,15 +246,20 @@ fn check_against_runs(
         let file = d.join(format!("{name}.json"));
         std::fs::write(&file, serde_json::to_string(&sc).unwrap()).unwrap();
         let runs = d.join("runs");
-        let o = armsim(&[
-            "run",
-            file.to_str().unwrap(),
-            "--in-process",
-            "--stop",
-            stop,
-            "--out",
-            runs.to_str().unwrap(),
-        ]);
+        let o = armsim(
+            &[
+                "run",
+                file.to_str().unwrap(),
+                "--in-process",
+                "--stop",
+                stop,
+                "--out",
+                runs.to_str().unwrap(),
+            ]
+            .into_iter()
+            .chain(run_args.iter().copied())
+            .collect::<Vec<_>>(),
+        );
         let (peak, t_peak, last, rms, complete) = run_figures(&runs.join(&name));
         let stopped_at = stopped_at(&runs.join(&name));
         // A run that diverged exits non-zero and still writes its history.
@@ -288,10 +294,27 @@ fn sweep_rows_equal_separate_runs_of_the_points() {
     let study = json!({"scenario": 32, "stop_s": 0.4, "grid": [
         {"name": "kp", "values": [15, 25]}, {"name": "pulse_peak_n", "values": [5, 15]}]});
     let base = ClosedLoopScenario::table3(32).unwrap();
-    let rows = check_against_runs("equal", &base, &points, &study, "0.4");
+    let rows = check_against_runs("equal", &base, &points, &study, "0.4", &[]);
     for r in rows {
         assert_eq!((r[12].as_str(), r[13].as_str()), ("true", ""));
     }
+}
+
+#[test]
+fn a_study_in_reduced_coordinates_equals_runs_with_that_integrator() {
+    let points = [(15.0, 15.0), (25.0, 15.0)];
+    let study = json!({"scenario": 32, "stop_s": 0.4, "integrator": "reduced", "grid": [
+        {"name": "kp", "values": [15, 25]}, {"name": "pulse_peak_n", "values": [15]}]});
+    let base = ClosedLoopScenario::table3(32).unwrap();
+    let rows = check_against_runs(
+        "reduced",
+        &base,
+        &points,
+        &study,
+        "0.4",
+        &["--integrator", "reduced"],
+    );
+    assert!(rows.iter().all(|r| r[12] == "true"));
 }
 
 #[test]
@@ -306,7 +329,7 @@ fn a_failing_point_is_a_row_with_its_error() {
     let points = [(20.0, 15.0), (1000.0, 15.0)];
     let study = json!({"scenario": base,
         "grid": [{"name": "kp", "values": [20, 1000]}, {"name": "pulse_peak_n", "values": [15]}]});
-    let rows = check_against_runs("fail", &base, &points, &study, "0.6");
+    let rows = check_against_runs("fail", &base, &points, &study, "0.6", &[]);
     assert_eq!((rows[0][12].as_str(), rows[0][13].as_str()), ("true", ""));
     assert_eq!(rows[1][12], "false");
     assert!(

@@ -12,6 +12,7 @@ use serde::Deserialize;
 use serde_json::Value;
 
 use super::design;
+use crate::cosim::plant::Integrator;
 use crate::scenario::closed_loop::{ClosedLoopOptions, ControllerChoice, DIVERGENCE_DEG};
 use crate::scenario::parameters::{self, Parameter};
 use crate::scenario::ClosedLoopScenario;
@@ -41,6 +42,17 @@ struct StudyFile {
     dt_s: f64,
     #[serde(default = "default_macro_step")]
     macro_step_s: f64,
+    /// `armsim run`'s `--integrator`: `"fe"` (default) or `"reduced"`.
+    #[serde(default)]
+    integrator: IntegratorSpec,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+enum IntegratorSpec {
+    #[default]
+    Fe,
+    Reduced,
 }
 
 fn default_max_deviation() -> f64 {
@@ -217,6 +229,10 @@ impl Study {
             fe_dt: f.dt_s,
             max_deviation_deg: (f.max_deviation_deg > 0.0).then_some(f.max_deviation_deg),
             stop: Some(f.stop_s.unwrap_or(scenario.duration_s)),
+            integrator: match f.integrator {
+                IntegratorSpec::Fe => Integrator::Fe,
+                IntegratorSpec::Reduced => Integrator::Reduced,
+            },
             ..ClosedLoopOptions::default()
         };
         Ok(Study {
