@@ -262,10 +262,10 @@ fn the_closed_loop_on_26_to_32_matches_the_fe_path() {
         // One step per communication step, against the FE's ten.
         let steps = |r: &RunResult| r.summary["fe_steps"].as_u64().unwrap();
         assert_eq!(steps(&reduced) * 10, steps(&fe), "sim {id}");
-        // The energy account closes far inside the engine's 5 % threshold
-        // (measured: at most 6e-5, on 27).
+        // The account is the scheme's exact identity (module doc of fe::reduced):
+        // its drift is round-off (measured 1–2.5e-15).
         let drift = reduced.summary["energy_drift_max"].as_f64().unwrap();
-        assert!(drift < 1e-3, "sim {id}: energy drift {drift}");
+        assert!(drift < 1e-12, "sim {id}: energy drift {drift}");
     }
 }
 
@@ -298,4 +298,56 @@ fn the_reduced_step_converges_at_second_order() {
     let ratio = err(&own) / err(&half);
     assert!((3.0..5.5).contains(&ratio), "error ratio {ratio}");
     assert!(err(&own).to_degrees() < 0.002, "{}", err(&own).to_degrees());
+}
+
+#[test]
+fn an_activation_sawtooth_over_a_hundred_seconds_keeps_the_energy_account_closed() {
+    // The arm of simulation 32 with the flexors' activation ramped up by 1e-3 per
+    // 1 ms communication step and dropped back every 16 steps, for 100 s: a
+    // change of activation at every step, in a pattern whose second-order terms
+    // do not cancel. With the engine's interpolated whole-step velocity the drift
+    // grew to the 5 % threshold by 780 s (measured); with the exact account it
+    // stays at round-off.
+    use solver::arm::fe_model::{self, FeArmOptions, VolunteerRig};
+    use solver::cosim::plant::Plant;
+    let arm = ArmModel::bundled().unwrap();
+    let fe = fe_model::build(
+        &arm,
+        &FeArmOptions {
+            hand_mass: true,
+            rig: Some(VolunteerRig::default()),
+            elbow_damping: 2.6,
+            flexor_activation: 0.03,
+            extensor_activation: 0.05,
+            ..FeArmOptions::default()
+        },
+    )
+    .unwrap();
+    let mut sim = ReducedSimulation::new(&fe.model).unwrap();
+    for k in 1..=100_000u64 {
+        let flexor = 0.03 + 1e-3 * ((k % 16) as f64);
+        sim.set_activations(flexor, 0.05).unwrap();
+        Plant::advance(&mut sim, k as f64 * 1e-3).unwrap();
+    }
+    let e = sim.energies();
+    assert!(e.drift < 1e-9, "{e:?}");
+}
+
+#[test]
+fn a_step_forced_above_the_stable_one_is_caught_as_a_blow_up() {
+    // 2/ω = 0.316 s for the hinged lump; forced to 0.5 s (1.6×) central
+    // differences amplify the oscillation by |λ| > 1 per step, and the account's
+    // jump term passes the energy scale within a few steps (fe::energy).
+    let mut model = hinged_lump(7.6, 90.0 * DEG - 0.1);
+    model.control.dt_override = Some(0.5);
+    let mut sim = ReducedSimulation::new(&model).unwrap();
+    let e = sim.advance(100.0).expect_err("unstable");
+    assert!(
+        matches!(
+            e,
+            SimError::EnergyBalance { .. } | SimError::StepAboveStable { .. }
+        ),
+        "{e}"
+    );
+    assert!(sim.time() < 10.0, "caught at {} s", sim.time());
 }

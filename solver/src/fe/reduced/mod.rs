@@ -7,7 +7,8 @@
 //! The state is the joint angle θ and the free masses' positions; the integrator is
 //! the engine's central difference (velocities at half steps, the energy account
 //! of `energy.rs`), and every force term is the engine's own law (`terms.rs`).
-//! One difference: the viscous terms (muscle force–velocity and damping, the
+//! Three differences, each because this integrator's steps are as long as the
+//! communication step. The viscous terms (muscle force–velocity and damping, the
 //! joint's damper) see the velocity at t_n extrapolated from the last two half
 //! steps, v_{n−½} + ½Δt_{n−½} a_{n−1}, not v_{n−½} itself. With the engine's
 //! lagged rate the scheme is first order in the damping, which at the 1 ms steps
@@ -17,7 +18,12 @@
 //! across t_n takes the forces with the old activations for the half step before
 //! it and with the new ones for the half step after: a kick with the new ones
 //! alone would apply them half a step early at every communication point, an
-//! error of first order in the step (0.023° on simulation 32 at 1 ms, measured). What goes is the penalty constraint:
+//! error of first order in the step (0.023° on simulation 32 at 1 ms, measured).
+//! And the energy account's kinetic energy is taken at the kick–drift–kick
+//! whole-step velocity, with the scheme's exact residual as its jump term
+//! ([`ReducedSimulation::step_within`]): the engine's interpolated whole-step
+//! velocity accrues a drift at every change of activation (second order in the
+//! change, 5 % over 780 s of an activation sawtooth, measured). What goes is the penalty constraint:
 //! the body turns about the axis exactly, so the step is set by the physical terms
 //! (muscles, joint spring, rig spring) and no longer by the joint's penalty
 //! springs. The step is the stable step of the coupled system × the model's
@@ -39,7 +45,7 @@ use crate::fe::forces::PointRef;
 use crate::fe::joints::JointKind;
 use crate::fe::model::{Control, Joint, Load, Material, Model};
 use crate::fe::rigid::BodyMotion;
-use crate::fe::step::{check_energy, choose_dt, jump_weight, whole_step, StableStep};
+use crate::fe::step::{check_energy, choose_dt, StableStep};
 
 use terms::{
     Anchor, At, Evaluation, FreeMasses, Passive, ReducedDiscrete, ReducedJoint, ReducedMuscle,
@@ -86,6 +92,9 @@ pub struct ReducedSimulation {
     phi: f64,
     rate: f64,
     accel: f64,
+    /// Σ (Δt²/8)(m|a⁻|² − m|a⁺|²) of the steps so far, the last step's a⁻ still to
+    /// come ([`Self::step_within`]).
+    jump_carried: f64,
     time: f64,
     steps: u64,
     dt_prev: f64,
@@ -288,6 +297,7 @@ impl ReducedSimulation {
             phi: 0.0,
             rate: tb.angular_velocity.dot(&axis),
             accel: 0.0,
+            jump_carried: 0.0,
             time: 0.0,
             steps: 0,
             dt_prev: 0.0,
@@ -469,8 +479,6 @@ impl ReducedSimulation {
         }
         let (dt, landed) = choose_dt(&self.control, &self.stable, self.time, limit)?;
         let dt_before = self.dt_prev;
-        let dt_vel = 0.5 * (dt_before + dt);
-        let jump_weight = jump_weight(dt_before, dt);
         let (mut before, mut after) = ([0.0; CATEGORIES], [0.0; CATEGORIES]);
         // The activations changed at t_n (a communication point): the half step
         // before t_n belongs to the old ones, the one after to the new (module doc).
@@ -490,48 +498,52 @@ impl ReducedSimulation {
                 &self.eval
             },
         );
+        // Kick–drift–kick: v_n = v_{n−½} + ½Δt₋ a⁻_n, v_{n+½} = v_n + ½Δt₊ a⁺_n,
+        // with a⁻ from the forces of the step before t_n and a⁺ from those after.
+        // Over each step the kinetic energy at its ends minus the trapezoidal work
+        // is exactly (Δt²/8)(m|a⁻_{n+1}|² − m|a⁺_n|²); `jump` carries the sum of
+        // those so far, so the account's drift is round-off alone and its jump
+        // term still grows without bound in an unstable run (fe::energy).
         let i = self.body.inertia;
         let total: f64 = e.moment.iter().sum();
+        let total0: f64 = e0.moment.iter().sum();
         self.accel = total / i;
-        let rate_after = if changed {
-            let total0: f64 = e0.moment.iter().sum();
-            self.rate + (0.5 * dt_before * total0 + 0.5 * dt * total) / i
-        } else {
-            self.rate + self.accel * dt_vel
-        };
+        let accel0 = total0 / i;
+        let rate_whole = self.rate + 0.5 * dt_before * accel0;
+        let rate_after = rate_whole + 0.5 * dt * self.accel;
         for c in 0..CATEGORIES {
             before[c] += e0.moment[c] * self.rate * dt_before;
             after[c] += e.moment[c] * rate_after * dt;
         }
-        let rate_whole = whole_step(self.rate, rate_after, dt_before, dt);
         let mut kinetic = 0.5 * i * rate_whole * rate_whole;
-        let mut jump = 0.5 * i * jump_weight * (rate_after - self.rate).powi(2);
+        let mut jump_before = i * accel0 * accel0;
+        let mut jump_after = i * self.accel * self.accel;
         for (k, f) in e.free.iter().enumerate() {
             let f0 = &e0.free[k];
             let m = self.free.mass[k];
             let v_before = self.free.v[k];
             let total: V3 = f.iter().sum();
+            let total0: V3 = f0.iter().sum();
             self.free.a[k] = total / m;
-            let v_after = if changed {
-                let total0: V3 = f0.iter().sum();
-                v_before + (total0 * (0.5 * dt_before) + total * (0.5 * dt)) / m
-            } else {
-                v_before + self.free.a[k] * dt_vel
-            };
+            let a0 = total0 / m;
+            let v_whole = v_before + a0 * (0.5 * dt_before);
+            let v_after = v_whole + self.free.a[k] * (0.5 * dt);
             for c in 0..CATEGORIES {
                 before[c] += f0[c].dot(&v_before) * dt_before;
                 after[c] += f[c].dot(&v_after) * dt;
             }
-            let v_whole = whole_step(v_before, v_after, dt_before, dt);
             kinetic += 0.5 * m * v_whole.norm_squared();
-            jump += 0.5 * m * jump_weight * (v_after - v_before).norm_squared();
+            jump_before += m * a0.norm_squared();
+            jump_after += m * self.free.a[k].norm_squared();
             self.free.v[k] = v_after;
             self.free.x[k] += v_after * dt;
         }
         for (c, cat) in ALL_CATEGORIES.into_iter().enumerate() {
             self.energy.add_work(cat, before[c], after[c]);
         }
+        let jump = self.jump_carried + dt_before * dt_before / 8.0 * jump_before;
         self.energy.close(self.time, kinetic, jump);
+        self.jump_carried = jump - dt * dt / 8.0 * jump_after;
         for m in self.muscles.iter_mut() {
             m.activation_before = m.activation;
         }

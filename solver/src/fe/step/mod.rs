@@ -18,4 +18,3 @@ pub(crate) use checks::check_energy;
 pub use checks::ENERGY_DRIFT_GRACE_STEPS;
 pub use profile::{PhaseTime, StepProfile};
 pub(crate) use time_step::{choose_dt, inverse_mass, StableStep};
-pub(crate) use update::{jump_weight, whole_step};

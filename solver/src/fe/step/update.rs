@@ -18,13 +18,7 @@ type V3 = Vector3<f64>;
 /// Whole-step value at t_n from the half-step values around it (`before` at
 /// t_n − Δt_{n−½}/2, `after` at t_n + Δt/2), linearly interpolated; the first step
 /// (no step before) takes `before`, the initial value.
-pub(crate) fn whole_step<T>(before: T, after: T, dt_before: f64, dt: f64) -> T
-where
-    T: Copy
-        + std::ops::Mul<f64, Output = T>
-        + std::ops::Add<Output = T>
-        + std::ops::Div<f64, Output = T>,
-{
+fn whole_step(before: V3, after: V3, dt_before: f64, dt: f64) -> V3 {
     if dt_before == 0.0 {
         before
     } else {
@@ -33,7 +27,7 @@ where
 }
 
 /// The weight product αβ of the velocity-jump energy (`energy.rs`).
-pub(crate) fn jump_weight(dt_before: f64, dt: f64) -> f64 {
+fn jump_weight(dt_before: f64, dt: f64) -> f64 {
     if dt_before == 0.0 {
         // First step: the jump is to the virtual v_{−½} = 2v₀ − v_{½} (energy.rs).
         return 1.0;
