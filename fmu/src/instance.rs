@@ -150,7 +150,9 @@ impl SlaveState {
 
     /// fmi2SetReal for a batch; all or nothing (checked on a copy, committed at the end).
     pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
-        let mut next_params = self.params.clone();
+        // Copied at the first parameter only: a master sets its two inputs every
+        // communication step, and a copy of the parameters costs more than that.
+        let mut next_params: Option<Params> = None;
         let mut next_angle = self.elbow_angle;
         let mut next_reference = self.elbow_angle_reference;
         let mut gains_changed = false;
@@ -178,7 +180,10 @@ impl SlaveState {
                     let parameter = parameter_of(info).ok_or_else(|| {
                         format!("{} has no entry in controller::PARAMETERS", info.name)
                     })?;
-                    parameter.set(&mut next_params, value);
+                    parameter.set(
+                        next_params.get_or_insert_with(|| self.params.clone()),
+                        value,
+                    );
                     gains_changed |= info.variability == Variability::Tunable;
                 }
                 Causality::Output | Causality::Local => {
@@ -186,13 +191,15 @@ impl SlaveState {
                 }
             }
         }
-        if gains_changed {
+        if let Some(p) = next_params.as_ref().filter(|_| gains_changed) {
             if let Some(c) = self.controller.as_mut() {
-                c.set_gains(next_params.kp, next_params.ki, next_params.kd)
+                c.set_gains(p.kp, p.ki, p.kd)
                     .map_err(|e| format!("invalid parameter: {e}"))?;
             }
         }
-        self.params = next_params;
+        if let Some(p) = next_params {
+            self.params = p;
+        }
         self.elbow_angle = next_angle;
         self.elbow_angle_reference = next_reference;
         Ok(())

@@ -188,7 +188,8 @@ pub struct ClosedLoopTrace {
     pub macro_steps: u64,
     pub fe_steps: u64,
     /// Wall time in FE advances, in controller calls, in recording the trace and
-    /// showing the state to the observer (mesh files), and in total [s].
+    /// showing the state to the observer (mesh files), each timed on every eighth
+    /// macro step and scaled to all (`PhaseClock`), and in total, read exactly [s].
     pub fe_time_s: f64,
     pub controller_time_s: f64,
     pub output_time_s: f64,
@@ -287,9 +288,21 @@ pub fn run_observed(
         Integrator::Reduced => Box::new(ReducedSimulation::new(&fe.model).map_err(fe_err(0.0))?),
     };
     let sim = plant.as_mut();
+    // Every column holds n + 1 samples: reserved once, not grown by doubling.
+    let column = || Vec::with_capacity(n as usize + 1);
     let mut tr = ClosedLoopTrace {
-        muscle_force: vec![Vec::new(); fe.muscle_elements.len()],
-        rig_spring_force: fe.rig.as_ref().map(|_| Vec::new()),
+        time: column(),
+        angle: column(),
+        angular_velocity: column(),
+        joint_moment: column(),
+        damper_moment: column(),
+        moment_demand: column(),
+        flexor_activation: column(),
+        extensor_activation: column(),
+        flexor_excitation: column(),
+        extensor_excitation: column(),
+        muscle_force: (0..fe.muscle_elements.len()).map(|_| column()).collect(),
+        rig_spring_force: fe.rig.as_ref().map(|_| column()),
         elbow: sim.fe().and_then(|s| ElbowRecorder::new(fe, s)),
         ..ClosedLoopTrace::default()
     };
@@ -297,14 +310,9 @@ pub fn run_observed(
     record(&mut tr, sim, fe, 0.0, &out).map_err(fe_err(0.0))?;
     let out_err = |time| move |message| MasterError::Output { time, message };
     observe(sim).map_err(out_err(0.0))?;
-    // One clock reading per phase boundary: the end of one phase starts the next.
-    let mut mark = Instant::now();
-    let mut lap = |account: &mut f64| {
-        let now = Instant::now();
-        *account += (now - mark).as_secs_f64();
-        mark = now;
-    };
+    let mut clock = PhaseClock::default();
     for k in 0..n {
+        clock.start_step(k);
         let t = k as f64 * h;
         let t_next = if k + 1 == n {
             opts.stop
@@ -315,12 +323,11 @@ pub fn run_observed(
             elbow_angle: sim.elbow().map_err(fe_err(t))?.angle,
             elbow_angle_reference: opts.reference,
         };
-        lap(&mut tr.output_time_s);
         let stepped = link
             .do_step(t, t_next - t, inputs)
             .map_err(|m| (t, m))
             .and_then(|()| link.outputs().map_err(|m| (t_next, m)));
-        lap(&mut tr.controller_time_s);
+        clock.lap(CONTROLLER);
         out = match stepped {
             Ok(o) => o,
             Err((at, message)) => {
@@ -351,7 +358,7 @@ pub fn run_observed(
         sim.set_activations(out.flexor_activation, out.extensor_activation)
             .map_err(fe_err(t))?;
         let advanced = sim.advance(t_next);
-        lap(&mut tr.fe_time_s);
+        clock.lap(FE);
         if let Err(e) = advanced {
             // A numerical failure of the model, not of the coupling: keep what was
             // computed (the caller writes it, marked incomplete) and say why.
@@ -364,6 +371,7 @@ pub fn run_observed(
         }
         record(&mut tr, sim, fe, t_next, &out).map_err(fe_err(t_next))?;
         observe(sim).map_err(out_err(t_next))?;
+        clock.lap(OUTPUT);
         if let Some(message) = fault_in_sample(&tr, opts) {
             // The sample at t_next is kept: it shows the fault.
             tr.stopped = Some(Stopped {
@@ -374,14 +382,63 @@ pub fn run_observed(
             break;
         }
     }
-    lap(&mut tr.output_time_s);
     tr.fe_profile = sim.fe().and_then(|s| s.profile().cloned());
     if tr.stopped.is_none() {
         tr.macro_steps = n;
     }
+    [tr.controller_time_s, tr.fe_time_s, tr.output_time_s] = clock.totals(tr.macro_steps);
     tr.fe_steps = sim.steps();
     tr.wall_time_s = started.elapsed().as_secs_f64();
     Ok(tr)
+}
+
+const CONTROLLER: usize = 0;
+const FE: usize = 1;
+const OUTPUT: usize = 2;
+/// Every how many macro steps [`PhaseClock`] times the phases.
+const SPLIT_EVERY: u64 = 8;
+
+/// Where a run's macro steps spend their wall time (the controller, the arm's
+/// advance, the record and the observer), timed on every [`SPLIT_EVERY`]-th
+/// macro step and scaled to all of them. A clock reading costs about 30 ns on a
+/// virtual machine: three per macro step were 7 % of a macro step of the arm in
+/// reduced coordinates. The run's own wall time is read exactly.
+#[derive(Default)]
+struct PhaseClock {
+    mark: Option<Instant>,
+    laps: usize,
+    sums: [f64; 3],
+    timed: u64,
+}
+
+impl PhaseClock {
+    fn start_step(&mut self, k: u64) {
+        self.laps = 0;
+        self.mark = (k % SPLIT_EVERY == 0).then(Instant::now);
+    }
+
+    /// Ends `phase` of a timed step (the phases come in order).
+    fn lap(&mut self, phase: usize) {
+        if let Some(mark) = self.mark {
+            let now = Instant::now();
+            self.sums[phase] += (now - mark).as_secs_f64();
+            self.mark = Some(now);
+            self.laps += 1;
+            if phase == OUTPUT && self.laps == 3 {
+                self.timed += 1;
+            }
+        }
+    }
+
+    /// The three phases' totals over `steps` macro steps [s].
+    fn totals(&self, steps: u64) -> [f64; 3] {
+        let scale = if self.timed > 0 {
+            steps as f64 / self.timed as f64
+        } else {
+            0.0
+        };
+        self.sums.map(|s| s * scale)
+    }
 }
 
 /// The first controller output that is not finite, named with its value.
