@@ -231,6 +231,7 @@ pub fn von_mises(sigma: &Matrix3<f64>) -> f64 {
 }
 
 mod hourglass;
+mod mat3;
 mod polar;
 #[cfg(test)]
 mod reference;
@@ -239,6 +240,7 @@ mod sums;
 pub use polar::polar_rotation;
 
 use hourglass::{hourglass_energy_and_gradient, HourglassModuli};
+use mat3::Columns;
 use sums::Sums;
 
 /// Eight nodal vectors as a structure of arrays: `n[k][i]` is component k
@@ -366,9 +368,9 @@ pub struct Hex8 {
     /// 2 / (edge length) along ξ, η, ζ: the ∂ξ/∂x of the equivalent box.
     inv_half_lengths: [f64; 3],
     /// Rotation from the element's reference axes (ξ, η, ζ directions) to global.
-    reference_axes: Matrix3<f64>,
+    reference_axes: Columns,
     /// Σ_I B̄_I B̄_Iᵀ, for the stable-step bound.
-    gradient_gram: Matrix3<f64>,
+    gradient_gram: Columns,
     /// Reference nodal positions X_I.
     reference: [Vector3<f64>; 8],
     /// Uniform gradient B̄_I = (1/V₀) ∫ ∂N_I/∂X dV₀ (as `b`, one vector per node).
@@ -466,10 +468,10 @@ impl Hex8 {
         // Equivalent box: axes from the polar decomposition of the centre
         // Jacobian, half edge lengths |∂X/∂ξ_k| at the centre.
         let j0 = jacobian(reference, &Vector3::zeros());
-        let reference_axes = polar_rotation(&j0);
+        let reference_axes = mat3::columns(&polar_rotation(&j0));
         let inv_half_lengths = [0, 1, 2].map(|k| 1.0 / j0.column(k).norm());
 
-        let gradient_gram = gradient.iter().map(|b| b * b.transpose()).sum();
+        let gradient_gram = mat3::columns(&gradient.iter().map(|b| b * b.transpose()).sum());
         let mut hex = Hex8 {
             b: std::array::from_fn(|j| std::array::from_fn(|i| gradient[i][j])),
             gamma,
@@ -582,8 +584,9 @@ impl Hex8 {
     ///
     /// On x86-64 the kernel is compiled twice — for AVX2 and for the baseline
     /// SSE2 — and the AVX2 copy runs where the processor has it: a row of eight
-    /// nodes is then two registers instead of four, and the eight-node sums are
-    /// AVX intrinsics (`sums.rs`). The two give the same results: the operations
+    /// nodes is then two registers instead of four, and the eight-node sums and the
+    /// 3 × 3 algebra (`mat3.rs`: a padded column is one register) are AVX
+    /// intrinsics (`sums.rs`). The two give the same results: the operations
     /// and their order are written out (the sums of [`dot8`]), and Rust never fuses
     /// a multiply and an add, so the wider unit only does the same operations
     /// several at a time. (An AVX-512 copy was slower: the compiler vectorized it
@@ -631,29 +634,46 @@ impl Hex8 {
         hg: &HourglassControl,
         forces: &mut Hex8Forces,
     ) -> Result<Hex8Scalars, Hex8Error> {
-        // 1. Kinematics at the centre: F_kj = Σ_I x_kI B̄_jI, Ḟ likewise.
+        // 1. Kinematics at the centre, by padded columns (mat3): F_kj = Σ_I x_kI B̄_jI,
+        // Ḟ likewise; the padding lane is Σ 0 · 0.
         let b = &self.b;
-        let [f0, f1, f2, f3] =
-            S::dot8x4([&x[0], &x[0], &x[0], &x[1]], [&b[0], &b[1], &b[2], &b[0]]);
-        let [f4, f5, f6, f7] =
-            S::dot8x4([&x[1], &x[1], &x[2], &x[2]], [&b[1], &b[2], &b[0], &b[1]]);
-        let [f8, d0, d1, d2] =
-            S::dot8x4([&x[2], &v[0], &v[0], &v[0]], [&b[2], &b[0], &b[1], &b[2]]);
-        let [d3, d4, d5, d6] =
-            S::dot8x4([&v[1], &v[1], &v[1], &v[2]], [&b[0], &b[1], &b[2], &b[0]]);
-        let [d7, d8, ..] = S::dot8x4([&v[2], &v[2], &v[2], &v[2]], [&b[1], &b[2], &b[2], &b[2]]);
-        let f = Matrix3::new(f0, f1, f2, f3, f4, f5, f6, f7, f8);
-        let f_dot = Matrix3::new(d0, d1, d2, d3, d4, d5, d6, d7, d8);
+        let z = &mat3::ZERO8;
+        let xs = [&x[0], &x[1], &x[2], z];
+        let vs = [&v[0], &v[1], &v[2], z];
+        let f = [
+            S::dot8x4v(xs, [&b[0], &b[0], &b[0], z]),
+            S::dot8x4v(xs, [&b[1], &b[1], &b[1], z]),
+            S::dot8x4v(xs, [&b[2], &b[2], &b[2], z]),
+        ];
+        let f_dot = [
+            S::dot8x4v(vs, [&b[0], &b[0], &b[0], z]),
+            S::dot8x4v(vs, [&b[1], &b[1], &b[1], z]),
+            S::dot8x4v(vs, [&b[2], &b[2], &b[2], z]),
+        ];
+        let (f_columns, f_dot_columns) = (mat3::store::<S>(&f), mat3::store::<S>(&f_dot));
         let mut finite = true;
-        for (a, b) in f.iter().zip(f_dot.iter()) {
-            finite &= a.is_finite() & b.is_finite();
+        for (a, b) in f_columns.iter().zip(&f_dot_columns) {
+            for k in 0..3 {
+                finite &= a[k].is_finite() & b[k].is_finite();
+            }
         }
         // A NaN or infinite node always reaches F or Ḟ (no B̄ row is zero).
         if !finite {
             return Err(Hex8Error::NonFinite);
         }
-        let Some((f_inv_t, j)) = polar::inverse_transpose(&f) else {
+        let Some((f_inv_t, j)) = mat3::inverse_transpose::<S>(&f) else {
             return Err(Hex8Error::Inverted { jacobian: 0.0 });
+        };
+        // The co-rotated frame's polar iteration is the kernel's longest chain of
+        // dependent operations (3–4 Newton steps, a division each): started first,
+        // so that the processor does the independent work below (corner checks,
+        // stress, stable steps, stress forces) while it runs. Same operations as
+        // anywhere else, so the same results.
+        let hourglass_on = hg.coefficient > 0.0;
+        let rotation = if hourglass_on {
+            polar::polar_rotation_with::<S>(&f, &f_inv_t, j)
+        } else {
+            f
         };
         let corners = corner_dets(x);
         let mut worst = j;
@@ -667,7 +687,8 @@ impl Hex8 {
 
         // 2. The material's stress P(F) and stored energy density.
         let moduli = law.moduli();
-        let (p, energy_density) = law.stress(&f, &f_inv_t, j);
+        let f_m = mat3::matrix(&f_columns);
+        let (p_m, energy_density) = law.stress(&f_m, &mat3::matrix(&mat3::store::<S>(&f_inv_t)), j);
 
         // 3. Characteristic length from the current geometry (LS-DYNA: V / A_max);
         // the largest area from the largest squared one (one square root: the
@@ -689,12 +710,13 @@ impl Hex8 {
         }
         let max_area = 0.5 * max_area_sq.sqrt();
         let length = j * self.volume / max_area;
-        // c = sqrt((λ + 2μ)/ρ), as NeoHookean::wave_speed / OgdenProny::wave_speed.
-        let c = ((moduli.lambda + 2.0 * moduli.mu) / moduli.density).sqrt();
+        // c = sqrt((λ + 2μ)/ρ), as NeoHookean::wave_speed / OgdenProny::wave_speed,
+        // a constant of the law (not recomputed per element).
+        let c = moduli.wave_speed;
 
         // 4. Bulk viscosity on compression: q = ρ l (Q1² l ε̇² − Q2 c ε̇),
         // ε̇ = tr(Ḟ F⁻¹) = Ḟ : F⁻ᵀ < 0.
-        let vol_rate = f_dot.dot(&f_inv_t);
+        let vol_rate = mat3::double_dot::<S>(&f_dot, &f_inv_t);
         let compressing = vol_rate < 0.0;
         let (q_pressure, viscous_reduction) = if compressing {
             let q1sq = BULK_VISCOSITY_QUADRATIC * BULK_VISCOSITY_QUADRATIC;
@@ -710,13 +732,18 @@ impl Hex8 {
         let critical_dt = length / c * viscous_reduction;
         // Element eigenvalue bound: uᵀKu ≤ v |u|² (λ tr S + 2μ λ_max S) by
         // Cauchy–Schwarz on tr ε and |ε|; λ_max S ≤ the largest absolute row sum
-        // (Gershgorin; exact for the diagonal S of a box). S = F⁻ᵀ G F⁻¹ is
-        // symmetric: six entries.
-        let a = f_inv_t * self.gradient_gram;
-        let s = |r: usize, q: usize| {
-            a[(r, 0)] * f_inv_t[(q, 0)] + a[(r, 1)] * f_inv_t[(q, 1)] + a[(r, 2)] * f_inv_t[(q, 2)]
-        };
-        let (s00, s11, s22, s01, s12, s02) = (s(0, 0), s(1, 1), s(2, 2), s(0, 1), s(1, 2), s(0, 2));
+        // (Gershgorin; exact for the diagonal S of a box). S = F⁻ᵀ G F⁻¹ =
+        // A (F⁻ᵀ)ᵀ with A = F⁻ᵀ G, column q of S = A (row q of F⁻ᵀ); S is symmetric,
+        // its upper triangle is used.
+        let a = mat3::mul::<S>(&f_inv_t, &mat3::load::<S>(&self.gradient_gram));
+        let f_inv = mat3::transpose::<S>(&f_inv_t);
+        let gram = [
+            S::store(mat3::mul_vec::<S>(&a, f_inv[0])),
+            S::store(mat3::mul_vec::<S>(&a, f_inv[1])),
+            S::store(mat3::mul_vec::<S>(&a, f_inv[2])),
+        ];
+        let (s00, s11, s22) = (gram[0][0], gram[1][1], gram[2][2]);
+        let (s01, s12, s02) = (gram[1][0], gram[2][1], gram[2][0]);
         let row_max = (s00.abs() + s01.abs() + s02.abs())
             .max(s01.abs() + s11.abs() + s12.abs())
             .max(s02.abs() + s12.abs() + s22.abs());
@@ -726,21 +753,34 @@ impl Hex8 {
             / (moduli.density * self.min_mass_per_density);
         let critical_dt_bound = 2.0 / omega_sq.sqrt() * viscous_reduction;
 
-        // 5. Hourglass: modal amplitudes in the co-rotated box frame.
+        // 5. f_I = V₀ P B̄_I (+ the viscous pressure's −q J V₀ F⁻ᵀ B̄_I).
+        let pv = mat3::scale::<S>(&mat3::load::<S>(&mat3::columns(&p_m)), self.volume);
+        forces.stress = nodal_product(&mat3::store::<S>(&pv), &self.b);
+        forces.compressing = compressing;
+        forces.bulk_viscosity = if compressing {
+            // Cauchy −q I as a Piola stress: −q J F⁻ᵀ.
+            let pq = mat3::scale::<S>(&f_inv_t, -q_pressure * j * self.volume);
+            nodal_product(&mat3::store::<S>(&pq), &self.b)
+        } else {
+            [[0.0; 8]; 3]
+        };
+
+        // 6. Hourglass: modal amplitudes in the co-rotated box frame.
         let mut hourglass_energy = 0.0;
-        if hg.coefficient > 0.0 {
-            let frame = polar::polar_rotation_with(&f, &f_inv_t, j) * self.reference_axes;
+        if hourglass_on {
+            let frame = mat3::mul::<S>(&rotation, &mat3::load::<S>(&self.reference_axes));
             let gm = &self.gamma;
-            let mut m = [Vector3::zeros(); 4];
-            for (k, x_k) in x.iter().enumerate() {
-                let mk = S::dot8x4([x_k; 4], [&gm[0], &gm[1], &gm[2], &gm[3]]);
-                for a in 0..4 {
-                    m[a][k] = mk[a];
-                }
-            }
-            let mut q = [Vector3::zeros(); 4];
+            let m = [
+                S::dot8x4v(xs, [&gm[0], &gm[0], &gm[0], z]),
+                S::dot8x4v(xs, [&gm[1], &gm[1], &gm[1], z]),
+                S::dot8x4v(xs, [&gm[2], &gm[2], &gm[2], z]),
+                S::dot8x4v(xs, [&gm[3], &gm[3], &gm[3], z]),
+            ];
+            // frameᵀ m: mat3::mul_vec on the transpose, the order of a dot product.
+            let frame_t = mat3::transpose::<S>(&frame);
+            let mut q = [mat3::ZERO; 4];
             for a in 0..4 {
-                q[a] = frame.tr_mul(&m[a]);
+                q[a] = S::store(mat3::mul_vec::<S>(&frame_t, m[a]));
             }
             let hourglass_moduli = HourglassModuli {
                 young: moduli.young,
@@ -754,25 +794,16 @@ impl Hex8 {
                 hg.coefficient * self.volume,
             );
             hourglass_energy = w;
-            let mut g = [Vector3::zeros(); 4];
-            for a in 0..4 {
-                g[a] = frame * g_local[a];
-            }
+            let g = [
+                mat3::mul_vec::<S>(&frame, S::load(&g_local[0])),
+                mat3::mul_vec::<S>(&frame, S::load(&g_local[1])),
+                mat3::mul_vec::<S>(&frame, S::load(&g_local[2])),
+                mat3::mul_vec::<S>(&frame, S::load(&g_local[3])),
+            ];
             forces.hourglass = hourglass::nodal_forces::<S>(x, &self.gamma, &m, &g);
         } else {
             forces.hourglass = [[0.0; 8]; 3];
         }
-
-        // 6. f_I = V₀ P B̄_I (+ the viscous pressure's −q J V₀ F⁻ᵀ B̄_I).
-        let pv = p * self.volume;
-        forces.stress = nodal_product(&pv, &self.b);
-        forces.compressing = compressing;
-        forces.bulk_viscosity = if compressing {
-            // Cauchy −q I as a Piola stress: −q J F⁻ᵀ.
-            nodal_product(&(f_inv_t * (-q_pressure * j * self.volume)), &self.b)
-        } else {
-            [[0.0; 8]; 3]
-        };
 
         Ok(Hex8Scalars {
             critical_dt,
@@ -780,18 +811,18 @@ impl Hex8 {
             volume_ratio: j,
             hourglass_energy,
             energy_density,
-            stress: p,
-            deformation_gradient: f,
+            stress: p_m,
+            deformation_gradient: f_m,
         })
     }
 }
 
 /// (A B̄_I)_k for all nodes: the nodal vectors of a matrix applied to the gradient.
 #[inline(always)]
-fn nodal_product(a: &Matrix3<f64>, b: &[[f64; 8]; 3]) -> Nodal {
+fn nodal_product(a: &Columns, b: &[[f64; 8]; 3]) -> Nodal {
     let mut n = [[0.0; 8]; 3];
     for k in 0..3 {
-        let (a0, a1, a2) = (a[(k, 0)], a[(k, 1)], a[(k, 2)]);
+        let (a0, a1, a2) = (a[0][k], a[1][k], a[2][k]);
         for i in 0..8 {
             n[k][i] = a0 * b[0][i] + a1 * b[1][i] + a2 * b[2][i];
         }

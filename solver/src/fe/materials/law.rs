@@ -28,6 +28,17 @@ pub struct ElementModuli {
     pub young: f64,
     /// Poisson's ratio ν (hourglass stiffness).
     pub poisson: f64,
+    /// Dilatational wave speed c = √((λ + 2μ)/ρ) [m/s] of these moduli
+    /// ([`ElementModuli::dilatational_wave_speed`]), kept so that the element's
+    /// stable step does not recompute a material constant per evaluation.
+    pub wave_speed: f64,
+}
+
+impl ElementModuli {
+    /// c = √((λ + 2μ)/ρ) [m/s].
+    pub fn dilatational_wave_speed(density: f64, lambda: f64, mu: f64) -> f64 {
+        ((lambda + 2.0 * mu) / density).sqrt()
+    }
 }
 
 /// A stress law for `Hex8::compute_with`.
@@ -47,15 +58,19 @@ pub struct NeoHookeanLaw {
     pub density: f64,
     pub young: f64,
     pub poisson: f64,
+    /// √((λ + 2μ)/ρ) [m/s].
+    pub wave_speed: f64,
 }
 
 impl From<&NeoHookean> for NeoHookeanLaw {
     fn from(m: &NeoHookean) -> NeoHookeanLaw {
+        let lame = m.lame_constants();
         NeoHookeanLaw {
-            lame: m.lame_constants(),
+            lame,
             density: m.density,
             young: m.young,
             poisson: m.poisson,
+            wave_speed: ElementModuli::dilatational_wave_speed(m.density, lame.lambda, lame.mu),
         }
     }
 }
@@ -69,6 +84,7 @@ impl SolidLaw for NeoHookeanLaw {
             mu: self.lame.mu,
             young: self.young,
             poisson: self.poisson,
+            wave_speed: self.wave_speed,
         }
     }
 
@@ -90,12 +106,14 @@ impl OgdenProny {
     pub fn element_moduli(&self) -> ElementModuli {
         let k = self.bulk_modulus();
         let g = self.instantaneous_shear_modulus();
+        let lambda = k - 2.0 / 3.0 * g;
         ElementModuli {
             density: self.density,
-            lambda: k - 2.0 / 3.0 * g,
+            lambda,
             mu: g,
             young: 9.0 * k * g / (3.0 * k + g),
             poisson: (3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g)),
+            wave_speed: ElementModuli::dilatational_wave_speed(self.density, lambda, g),
         }
     }
 }

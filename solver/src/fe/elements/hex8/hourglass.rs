@@ -3,8 +3,7 @@
 //! it gives, made moment-free (item 4). The modal amplitudes and the co-rotated
 //! frame are measured by the element (`Hex8::evaluate`).
 
-use nalgebra::{Matrix3, Vector3};
-
+use super::mat3::{self, Vec3};
 use super::sums::Sums;
 use super::Nodal;
 
@@ -32,11 +31,11 @@ use super::Nodal;
 /// `scale` = coefficient · V₀.
 #[inline(always)]
 pub(super) fn hourglass_energy_and_gradient(
-    q: &[Vector3<f64>; 4],
+    q: &[Vec3; 4],
     inv_half: [f64; 3],
     moduli: HourglassModuli,
     scale: f64,
-) -> (f64, [Vector3<f64>; 4]) {
+) -> (f64, [Vec3; 4]) {
     let [a, b, c] = inv_half;
     let HourglassModuli {
         young: e,
@@ -46,7 +45,7 @@ pub(super) fn hourglass_energy_and_gradient(
     let e_bar = e / (1.0 - nu * nu);
     let third = 1.0 / 3.0;
     let ninth = 1.0 / 9.0;
-    let mut g = [Vector3::zeros(); 4];
+    let mut g = [mat3::ZERO; 4];
     let mut w = 0.0;
     // (mode, component, ∂H/∂x factor); components 0 = x, 1 = y, 2 = z.
     // Each row: normal strain e₁, normal strain e₂, the two terms of the shear.
@@ -82,7 +81,9 @@ pub(super) fn hourglass_energy_and_gradient(
         g[3][i] += k3[i] * q[3][i];
     }
     for g in g.iter_mut() {
-        *g *= scale;
+        for g in g.iter_mut() {
+            *g *= scale;
+        }
     }
     (0.5 * scale * w, g)
 }
@@ -110,20 +111,31 @@ pub(super) struct HourglassModuli {
 pub(super) fn nodal_forces<S: Sums>(
     x: &Nodal,
     gamma: &[[f64; 8]; 4],
-    m: &[Vector3<f64>; 4],
-    g: &[Vector3<f64>; 4],
+    m: &[S::V; 4],
+    g: &[S::V; 4],
 ) -> Nodal {
+    let gs = [
+        S::store(g[0]),
+        S::store(g[1]),
+        S::store(g[2]),
+        S::store(g[3]),
+    ];
     let mut f = [[0.0; 8]; 3];
     for (k, f_k) in f.iter_mut().enumerate() {
         for (i, f_ki) in f_k.iter_mut().enumerate() {
-            *f_ki = g[0][k] * gamma[0][i]
-                + g[1][k] * gamma[1][i]
-                + g[2][k] * gamma[2][i]
-                + g[3][k] * gamma[3][i];
+            *f_ki = gs[0][k] * gamma[0][i]
+                + gs[1][k] * gamma[1][i]
+                + gs[2][k] * gamma[2][i]
+                + gs[3][k] * gamma[3][i];
         }
     }
-    let moment: Vector3<f64> =
-        m[0].cross(&g[0]) + m[1].cross(&g[1]) + m[2].cross(&g[2]) + m[3].cross(&g[3]);
+    let moment = S::add(
+        S::add(
+            S::add(mat3::cross::<S>(m[0], g[0]), mat3::cross::<S>(m[1], g[1])),
+            mat3::cross::<S>(m[2], g[2]),
+        ),
+        mat3::cross::<S>(m[3], g[3]),
+    );
     let mut r = *x;
     for r in r.iter_mut() {
         let centroid = super::sum8(r) / 8.0;
@@ -134,27 +146,22 @@ pub(super) fn nodal_forces<S: Sums>(
     let [sxx, syy, szz, sxy] =
         S::dot8x4([&r[0], &r[1], &r[2], &r[0]], [&r[0], &r[1], &r[2], &r[1]]);
     let [syz, szx, ..] = S::dot8x4([&r[1], &r[2], &r[1], &r[2]], [&r[2], &r[0], &r[2], &r[0]]);
-    let inertia = Matrix3::new(
-        syy + szz,
-        -sxy,
-        -szx,
-        -sxy,
-        sxx + szz,
-        -syz,
-        -szx,
-        -syz,
-        sxx + syy,
-    );
+    // Symmetric: its rows are its columns.
+    let inertia = mat3::load::<S>(&[
+        [syy + szz, -sxy, -szx, 0.0],
+        [-sxy, sxx + szz, -syz, 0.0],
+        [-szx, -syz, sxx + syy, 0.0],
+    ]);
     // Singular only for nodes on one line (then no moment can be removed).
-    let Some((inv_t, _)) = super::polar::inverse_transpose(&inertia) else {
+    let Some((inv_t, _)) = mat3::inverse_transpose::<S>(&inertia) else {
         return f;
     };
     // The inertia is symmetric, so its inverse is its inverse transpose.
-    let c = inv_t * moment;
+    let [cx, cy, cz, _] = S::store(mat3::mul_vec::<S>(&inv_t, moment));
     for i in 0..8 {
-        f[0][i] -= c.y * r[2][i] - c.z * r[1][i];
-        f[1][i] -= c.z * r[0][i] - c.x * r[2][i];
-        f[2][i] -= c.x * r[1][i] - c.y * r[0][i];
+        f[0][i] -= cy * r[2][i] - cz * r[1][i];
+        f[1][i] -= cz * r[0][i] - cx * r[2][i];
+        f[2][i] -= cx * r[1][i] - cy * r[0][i];
     }
     f
 }

@@ -1,7 +1,10 @@
 //! Rotation part of the polar decomposition F = R U, the hexahedron's co-rotated
 //! frame for its hourglass stiffness (docs/solid-element.md §2.2).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
+
+use super::mat3::{self, Mat3};
+use super::sums::{Portable, Sums};
 
 /// Rotation part of the polar decomposition F = R U (F with det F > 0), by
 /// Newton's iteration X ← ½ (X + X⁻ᵀ) (Higham), the first step scaled by
@@ -12,54 +15,54 @@ use nalgebra::{Matrix3, Vector3};
 /// holds to round-off whatever the number of iterations.
 pub fn polar_rotation(f: &Matrix3<f64>) -> Matrix3<f64> {
     match inverse_transpose(f) {
-        Some((inv_t, det)) => polar_rotation_with(f, &inv_t, det),
+        Some((inv_t, det)) => {
+            let (f, inv_t) = (mat3::columns(f), mat3::columns(&inv_t));
+            let r = polar_rotation_with::<Portable>(
+                &mat3::load::<Portable>(&f),
+                &mat3::load::<Portable>(&inv_t),
+                det,
+            );
+            mat3::matrix(&mat3::store::<Portable>(&r))
+        }
         None => *f,
     }
 }
 
-/// X⁻ᵀ and det X from the columns: X⁻ᵀ = [c₁ × c₂, c₂ × c₀, c₀ × c₁] / det X
-/// (each column of the cofactor matrix is the cross product of the other two
-/// columns of X). None when det X = 0. This is the whole cost of one Newton step
-/// of [`polar_rotation`], hence written out rather than a general inverse.
-#[inline(always)]
+/// X⁻ᵀ and det X ([`mat3::inverse_transpose`]), None when det X = 0. This is
+/// the whole cost of one Newton step of [`polar_rotation`], hence written out
+/// rather than a general inverse.
 pub(super) fn inverse_transpose(x: &Matrix3<f64>) -> Option<(Matrix3<f64>, f64)> {
-    let c0 = Vector3::new(x[(0, 0)], x[(1, 0)], x[(2, 0)]);
-    let c1 = Vector3::new(x[(0, 1)], x[(1, 1)], x[(2, 1)]);
-    let c2 = Vector3::new(x[(0, 2)], x[(1, 2)], x[(2, 2)]);
-    let (a, b, c) = (c1.cross(&c2), c2.cross(&c0), c0.cross(&c1));
-    let det = c0.dot(&a);
-    if det == 0.0 {
-        return None;
-    }
-    let inv = 1.0 / det;
-    Some((Matrix3::from_columns(&[a * inv, b * inv, c * inv]), det))
+    let x = mat3::load::<Portable>(&mat3::columns(x));
+    mat3::inverse_transpose::<Portable>(&x)
+        .map(|(inv_t, det)| (mat3::matrix(&mat3::store::<Portable>(&inv_t)), det))
 }
 
 /// [`polar_rotation`] reusing F⁻ᵀ and det F that the caller already has.
 #[inline(always)]
-pub(super) fn polar_rotation_with(
-    f: &Matrix3<f64>,
-    f_inv_t: &Matrix3<f64>,
-    det: f64,
-) -> Matrix3<f64> {
+pub(super) fn polar_rotation_with<S: Sums>(f: &Mat3<S>, f_inv_t: &Mat3<S>, det: f64) -> Mat3<S> {
     // Scaling only pays for large volume changes (cbrt is costly).
     let mut x = if (det - 1.0).abs() > 0.1 {
         let g = det.abs().cbrt().recip();
-        (f * g + f_inv_t / g) * 0.5
+        let (gv, half) = (S::splat(g), S::splat(0.5));
+        let mut x = *f;
+        for j in 0..3 {
+            x[j] = S::mul(S::add(S::mul(f[j], gv), S::div(f_inv_t[j], gv)), half);
+        }
+        x
     } else {
-        (f + f_inv_t) * 0.5
+        mat3::scale::<S>(&mat3::add::<S>(f, f_inv_t), 0.5)
     };
     // |ΔX| < 1e-8 ⇒ the new iterate is within ~1e-16 (quadratic convergence:
     // the error of ½(X + X⁻ᵀ) is about half the square of X's).
-    if (x - f).norm_squared() < 1e-16 {
+    if mat3::norm_squared::<S>(&mat3::sub::<S>(&x, f)) < 1e-16 {
         return x;
     }
     for _ in 0..40 {
-        let Some((inv_t, _)) = inverse_transpose(&x) else {
+        let Some((inv_t, _)) = mat3::inverse_transpose::<S>(&x) else {
             break;
         };
-        let next = (x + inv_t) * 0.5;
-        let diff = (next - x).norm_squared();
+        let next = mat3::scale::<S>(&mat3::add::<S>(&x, &inv_t), 0.5);
+        let diff = mat3::norm_squared::<S>(&mat3::sub::<S>(&next, &x));
         x = next;
         if diff < 1e-16 {
             break;
@@ -71,7 +74,7 @@ pub(super) fn polar_rotation_with(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Rotation3;
+    use nalgebra::{Rotation3, Vector3};
 
     #[test]
     fn inverse_transpose_is_nalgebra_s() {

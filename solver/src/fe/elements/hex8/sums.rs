@@ -1,20 +1,52 @@
-//! The kernel's sums over the eight nodes, Σ_I a_I b_I, four at a time, for each
-//! vector unit: written out portably (the baseline build) and with AVX
-//! intrinsics (the AVX2 build). The compiler's own vectorization of 30 such
-//! eight-term dot products was poor (shuffles, gathers, spills); the
-//! intrinsics do the same operations in the same order — so the same bits — as
-//! the portable form.
+//! The kernel's vector operations, for each vector unit: written out portably
+//! (the baseline build) and with AVX intrinsics (the AVX2 build).
+//!
+//! * Sums over the eight nodes, Σ_I a_I b_I, four at a time. The compiler's own
+//!   vectorization of 30 such eight-term dot products was poor (shuffles,
+//!   gathers, spills).
+//! * Four-lane vectors [`Sums::V`] for the 3 × 3 algebra (`mat3.rs`): a padded
+//!   column [x, y, z, 0] is one register. On plain arrays the compiler split the
+//!   columns into scalars and re-vectorized two lanes at a time with blends and
+//!   spills.
+//!
+//! The intrinsics do the same operations in the same order — so the same bits —
+//! as the portable form (tested below).
 
-/// Four dot products of eight-node rows.
+/// The kernel's vector operations (see the module docs). Lanes are numbered
+/// 0–3; the 3 × 3 algebra keeps lane 3 at 0.
 pub(super) trait Sums {
+    /// Four lanes of f64.
+    type V: Copy;
     /// [a₀·b₀, a₁·b₁, a₂·b₂, a₃·b₃], each summed as [`super::dot8`] does.
     fn dot8x4(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4];
+    /// [`Self::dot8x4`] as a vector.
+    fn dot8x4v(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> Self::V;
+    fn load(a: &[f64; 4]) -> Self::V;
+    fn store(v: Self::V) -> [f64; 4];
+    /// x in every lane.
+    fn splat(x: f64) -> Self::V;
+    fn add(a: Self::V, b: Self::V) -> Self::V;
+    fn sub(a: Self::V, b: Self::V) -> Self::V;
+    fn mul(a: Self::V, b: Self::V) -> Self::V;
+    fn div(a: Self::V, b: Self::V) -> Self::V;
+    /// Lane i of v in every lane (i < 3).
+    fn broadcast<const I: usize>(v: Self::V) -> Self::V;
+    /// [v₁, v₂, v₀, v₃].
+    fn yzx(v: Self::V) -> Self::V;
+    /// [v₂, v₀, v₁, v₃].
+    fn zxy(v: Self::V) -> Self::V;
+    /// (v₀ + v₁) + v₂.
+    fn sum3(v: Self::V) -> f64;
+    /// The 3 × 3 transpose of three padded columns (lane 3 of the result 0).
+    fn transpose3(m: [Self::V; 3]) -> [Self::V; 3];
 }
 
 /// Plain Rust (any processor).
 pub(super) struct Portable;
 
 impl Sums for Portable {
+    type V = [f64; 4];
+
     #[inline(always)]
     fn dot8x4(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4] {
         let mut r = [0.0; 4];
@@ -23,19 +55,161 @@ impl Sums for Portable {
         }
         r
     }
+    #[inline(always)]
+    fn dot8x4v(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4] {
+        Self::dot8x4(a, b)
+    }
+    #[inline(always)]
+    fn load(a: &[f64; 4]) -> [f64; 4] {
+        *a
+    }
+    #[inline(always)]
+    fn store(v: [f64; 4]) -> [f64; 4] {
+        v
+    }
+    #[inline(always)]
+    fn splat(x: f64) -> [f64; 4] {
+        [x; 4]
+    }
+    #[inline(always)]
+    fn add(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
+    }
+    #[inline(always)]
+    fn sub(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        [a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]]
+    }
+    #[inline(always)]
+    fn mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        [a[0] * b[0], a[1] * b[1], a[2] * b[2], a[3] * b[3]]
+    }
+    #[inline(always)]
+    fn div(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        [a[0] / b[0], a[1] / b[1], a[2] / b[2], a[3] / b[3]]
+    }
+    #[inline(always)]
+    fn broadcast<const I: usize>(v: [f64; 4]) -> [f64; 4] {
+        [v[I]; 4]
+    }
+    #[inline(always)]
+    fn yzx(v: [f64; 4]) -> [f64; 4] {
+        [v[1], v[2], v[0], v[3]]
+    }
+    #[inline(always)]
+    fn zxy(v: [f64; 4]) -> [f64; 4] {
+        [v[2], v[0], v[1], v[3]]
+    }
+    #[inline(always)]
+    fn sum3(v: [f64; 4]) -> f64 {
+        v[0] + v[1] + v[2]
+    }
+    #[inline(always)]
+    fn transpose3(m: [[f64; 4]; 3]) -> [[f64; 4]; 3] {
+        [
+            [m[0][0], m[1][0], m[2][0], 0.0],
+            [m[0][1], m[1][1], m[2][1], 0.0],
+            [m[0][2], m[1][2], m[2][2], 0.0],
+        ]
+    }
 }
 
 /// AVX intrinsics. Only used by `Hex8::evaluate_avx2`, which runs after the
-/// processor was found to have AVX2 (hence AVX).
+/// processor was found to have AVX2.
 #[cfg(target_arch = "x86_64")]
 pub(super) struct Avx2;
 
+// SAFETY (every `unsafe` block below): `Avx2` is only used on processors with
+// AVX2 (see the type), and the loads and stores are of four or eight f64.
 #[cfg(target_arch = "x86_64")]
 impl Sums for Avx2 {
+    type V = std::arch::x86_64::__m256d;
+
     #[inline(always)]
     fn dot8x4(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4] {
-        // SAFETY: `Avx2` is only used on processors with AVX2 (see the type).
+        Self::store(Self::dot8x4v(a, b))
+    }
+    #[inline(always)]
+    fn dot8x4v(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> Self::V {
         unsafe { dot8x4_avx(a, b) }
+    }
+    #[inline(always)]
+    fn load(a: &[f64; 4]) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_loadu_pd(a.as_ptr()) }
+    }
+    #[inline(always)]
+    fn store(v: Self::V) -> [f64; 4] {
+        let mut r = [0.0; 4];
+        unsafe { std::arch::x86_64::_mm256_storeu_pd(r.as_mut_ptr(), v) };
+        r
+    }
+    #[inline(always)]
+    fn splat(x: f64) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_set1_pd(x) }
+    }
+    #[inline(always)]
+    fn add(a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_add_pd(a, b) }
+    }
+    #[inline(always)]
+    fn sub(a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_sub_pd(a, b) }
+    }
+    #[inline(always)]
+    fn mul(a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_mul_pd(a, b) }
+    }
+    #[inline(always)]
+    fn div(a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_div_pd(a, b) }
+    }
+    #[inline(always)]
+    fn broadcast<const I: usize>(v: Self::V) -> Self::V {
+        use std::arch::x86_64::*;
+        unsafe {
+            match I {
+                0 => _mm256_permute4x64_pd::<0x00>(v),
+                1 => _mm256_permute4x64_pd::<0x55>(v),
+                _ => _mm256_permute4x64_pd::<0xAA>(v),
+            }
+        }
+    }
+    #[inline(always)]
+    fn yzx(v: Self::V) -> Self::V {
+        // Lanes [1, 2, 0, 3].
+        unsafe { std::arch::x86_64::_mm256_permute4x64_pd::<0b11_00_10_01>(v) }
+    }
+    #[inline(always)]
+    fn zxy(v: Self::V) -> Self::V {
+        // Lanes [2, 0, 1, 3].
+        unsafe { std::arch::x86_64::_mm256_permute4x64_pd::<0b11_01_00_10>(v) }
+    }
+    #[inline(always)]
+    fn sum3(v: Self::V) -> f64 {
+        use std::arch::x86_64::*;
+        unsafe {
+            let low = _mm256_castpd256_pd128(v);
+            let high = _mm256_extractf128_pd::<1>(v);
+            let s01 = _mm_add_sd(low, _mm_unpackhi_pd(low, low));
+            _mm_cvtsd_f64(_mm_add_sd(s01, high))
+        }
+    }
+    #[inline(always)]
+    fn transpose3(m: [Self::V; 3]) -> [Self::V; 3] {
+        use std::arch::x86_64::*;
+        let [a, b, c] = m;
+        unsafe {
+            let zero = _mm256_setzero_pd();
+            // [a₀ b₀ a₂ b₂], [a₁ b₁ 0 0], [c₀ 0 c₂ 0], [c₁ 0 0 0].
+            let t0 = _mm256_unpacklo_pd(a, b);
+            let t1 = _mm256_unpackhi_pd(a, b);
+            let t2 = _mm256_unpacklo_pd(c, zero);
+            let t3 = _mm256_unpackhi_pd(c, zero);
+            [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+            ]
+        }
     }
 }
 
@@ -46,7 +220,7 @@ impl Sums for Avx2 {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 #[inline]
-unsafe fn dot8x4_avx(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4] {
+unsafe fn dot8x4_avx(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> std::arch::x86_64::__m256d {
     use std::arch::x86_64::*;
     let mut s = [_mm256_setzero_pd(); 4];
     for d in 0..4 {
@@ -66,10 +240,7 @@ unsafe fn dot8x4_avx(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4] {
         _mm256_permute2f128_pd::<0x31>(s[1], s[3]),
     );
     // hadd(x, y) = [x₀ + x₁, y₀ + y₁, x₂ + x₃, y₂ + y₃] = [A, B, C, D].
-    let mut r = [0.0; 4];
-    // SAFETY: r is four f64.
-    unsafe { _mm256_storeu_pd(r.as_mut_ptr(), _mm256_hadd_pd(ac, bd)) };
-    r
+    _mm256_hadd_pd(ac, bd)
 }
 
 #[cfg(test)]
