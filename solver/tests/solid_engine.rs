@@ -6,7 +6,8 @@
 //! * bar: longitudinal wave speed sqrt(E/ρ) (ν = 0);
 //! * patch test: a distorted block under a uniform traction reaches a uniform F;
 //! * large rotation: a block turned 60° by a prescribed rotation stays unstrained;
-//! * the energy balance of every run.
+//! * the energy balance of every run;
+//! * the same bits on any number of threads.
 
 mod ramps;
 
@@ -20,7 +21,7 @@ use solver::fe::elements::hex8::{polar_rotation, Hex8};
 use solver::fe::materials::NeoHookean;
 use solver::fe::model::{Control, Element, Load, Material, Model, Motion, Node, RigidBody};
 use solver::fe::Simulation;
-use solver::fe::{deck, mesh};
+use solver::fe::{cantilever, deck, mesh};
 
 /// A model of one `mesh::block` of one Neo-Hookean material, the nodes with
 /// `clamp(X)` slaved to a fixed (or prescribed) rigid body.
@@ -461,4 +462,54 @@ fn json_deck_single_cube_uniaxial_stretch() {
     eprintln!("deck single cube: F = {f:.6}, max |F − diag(1.1,1,1)| = {error:.2e}, {} steps, energy balance error {worst_balance:.2e}", sim.steps());
     assert!(error < 1e-3, "F = {f}");
     assert!(worst_balance < 0.01, "energy balance error {worst_balance}");
+}
+
+#[test]
+fn a_step_gives_the_same_bits_on_any_number_of_threads() {
+    // 20 × 20 × 11 = 4400 hexahedra on 21 × 21 × 12 = 5292 nodes: enough that the
+    // engine evaluates the elements, gathers their forces into the nodes and
+    // updates the nodes on every thread (from 256 solids and 4096 nodes). Positions,
+    // velocities and the energy account must be the same bits on 1, 2 and 3
+    // threads (each node sums its elements' forces in element order, the energy
+    // sums go by fixed chunks of nodes).
+    let model = cantilever::cantilever([20, 20, 11]);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = Simulation::new(&model).unwrap();
+            for _ in 0..30 {
+                sim.step().unwrap();
+            }
+            let bits = |v: Vector3<f64>| [v.x, v.y, v.z].map(f64::to_bits);
+            let nodes: Vec<_> = (0..model.nodes.len())
+                .map(|k| {
+                    (
+                        bits(sim.node_position(k).unwrap()),
+                        bits(sim.node_velocity(k).unwrap()),
+                    )
+                })
+                .collect();
+            let e = sim.energies();
+            let energies = [e.kinetic, e.internal, e.damping, e.hourglass, e.external];
+            (nodes, energies)
+        })
+    };
+    let (nodes, energies) = run(1);
+    // The run did something in every part: motion, strain, bulk viscosity, hourglass.
+    assert!(energies.iter().all(|e| *e != 0.0), "{energies:?}");
+    for threads in [2, 3] {
+        let (n, e) = run(threads);
+        assert!(
+            n == nodes,
+            "{threads} threads: other positions or velocities"
+        );
+        assert_eq!(
+            e.map(f64::to_bits),
+            energies.map(f64::to_bits),
+            "{threads} threads"
+        );
+    }
 }

@@ -119,10 +119,108 @@ const STEP_FACTOR_TOLERANCE: f64 = 1e-9;
 /// per element (about a microsecond) does not pay for waking the thread pool.
 const PARALLEL_MIN_SOLIDS: usize = 256;
 
-/// Solids evaluated before their forces are added to the nodes: 512 × 600 bytes of
-/// forces stay in a core's L2 cache, and each chunk still splits into 16 parallel
-/// tasks of 32.
-const SCATTER_CHUNK: usize = 512;
+/// Nodes per parallel task of the force gather.
+const GATHER_MIN_NODES: usize = 256;
+
+/// Which solid corners each node receives forces from, in element order: the
+/// incidence list (compressed rows, one per node) of the solids' connectivity.
+/// Built on the first evaluation and again whenever the number of solids or nodes
+/// changes (the connectivity of a solid never changes after assembly).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SolidGather {
+    /// The solid and node counts it was built for.
+    solids: usize,
+    nodes: usize,
+    /// Node k's corners are `corners[start[k]..start[k + 1]]`.
+    start: Vec<u32>,
+    /// (solid, corner), ascending in solid.
+    corners: Vec<(u32, u8)>,
+}
+
+impl SolidGather {
+    /// The incidence of `solids` on `nodes` nodes.
+    fn new(solids: &[Solid], nodes: usize) -> SolidGather {
+        let mut count = vec![0u32; nodes + 1];
+        for solid in solids {
+            for &k in &solid.nodes {
+                count[k + 1] += 1;
+            }
+        }
+        for k in 0..nodes {
+            count[k + 1] += count[k];
+        }
+        let start = count;
+        let mut next: Vec<u32> = start[..nodes].to_vec();
+        let mut corners = vec![(0, 0); start[nodes] as usize];
+        // Solids in order: each node's list comes out ascending in solid.
+        for (e, solid) in solids.iter().enumerate() {
+            for (i, &k) in solid.nodes.iter().enumerate() {
+                corners[next[k] as usize] = (e as u32, i as u8);
+                next[k] += 1;
+            }
+        }
+        SolidGather {
+            solids: solids.len(),
+            nodes,
+            start,
+            corners,
+        }
+    }
+
+    /// Builds the incidence if it is not that of `solids` on `nodes` nodes.
+    fn update(&mut self, solids: &[Solid], nodes: usize) {
+        if self.solids != solids.len() || self.nodes != nodes || self.start.is_empty() {
+            *self = SolidGather::new(solids, nodes);
+        }
+    }
+
+    /// Subtracts every solid's forces from its nodes, node by node (in parallel
+    /// when `parallel`): each node takes its solids' forces in element order, the
+    /// order in which adding them solid by solid would, so the sums are the same
+    /// bits on any number of threads.
+    fn subtract(&self, solids: &[Solid], forces: &mut Forces, parallel: bool) {
+        const _: () = assert!(
+            Category::Internal as usize == 0
+                && Category::Damping as usize == 1
+                && Category::Hourglass as usize == 2
+        );
+        let [internal, damping, hourglass, ..] = &mut forces.nodal;
+        let one =
+            |(k, ((internal, damping), hourglass)): (usize, ((&mut V3, &mut V3), &mut V3))| {
+                let range = self.start[k] as usize..self.start[k + 1] as usize;
+                for &(e, i) in &self.corners[range] {
+                    let f = &solids[e as usize].forces;
+                    let i = i as usize;
+                    *internal -= V3::new(f.stress[0][i], f.stress[1][i], f.stress[2][i]);
+                    *hourglass -= V3::new(f.hourglass[0][i], f.hourglass[1][i], f.hourglass[2][i]);
+                    // Not compressing: the bulk-viscosity forces are zero, and
+                    // subtracting zero changes no sum.
+                    if f.compressing {
+                        let b = &f.bulk_viscosity;
+                        *damping -= V3::new(b[0][i], b[1][i], b[2][i]);
+                    }
+                }
+            };
+        if parallel {
+            internal
+                .par_iter_mut()
+                .zip(damping.par_iter_mut())
+                .zip(hourglass.par_iter_mut())
+                .enumerate()
+                .with_min_len(GATHER_MIN_NODES)
+                .for_each(one);
+        } else {
+            internal
+                .iter_mut()
+                .zip(damping.iter_mut())
+                .zip(hourglass.iter_mut())
+                .enumerate()
+                .for_each(one);
+        }
+    }
+}
+
+type V3 = Vector3<f64>;
 
 /// What a viewer shows of a hex8 element: its state at the centre at the last
 /// force evaluation ([`crate::fe::Simulation::solid_state`]).
@@ -232,46 +330,35 @@ impl Solid {
 /// the energy their dashpots dissipated over it goes to `forces.solid_dissipation`.
 pub(crate) fn add_solid_forces(
     solids: &mut [Solid],
+    gather: &mut SolidGather,
     at: &State,
     dt: f64,
     forces: &mut Forces,
     stable: &mut StableStep,
 ) -> Result<(), SimError> {
-    // Each element is evaluated on its own (on every core for a big mesh), then the
-    // forces are added to the nodes in element order, on this thread: the sums are the
-    // same bits whatever the number of threads. Done a chunk at a time, so that the
-    // forces are added while they are still in the cache (an element's are 600
-    // bytes; a whole mesh's would be read back from memory).
+    // Each element is evaluated on its own (on every core for a big mesh); then, in
+    // element order on this thread, the errors, dissipation and stable steps; then
+    // each node gathers its elements' forces in element order (on every core): the
+    // sums are the same bits whatever the number of threads.
     let parallel = solids.len() >= PARALLEL_MIN_SOLIDS;
-    let evaluate = |solids: &mut [Solid]| {
-        let one = |solid: &mut Solid| solid.evaluate_at(at, dt);
-        if parallel {
-            solids.par_iter_mut().with_min_len(32).for_each(one);
-        } else {
-            solids.iter_mut().for_each(one);
-        }
-    };
-    let mut start = 0;
-    while start < solids.len() {
-        let end = (start + SCATTER_CHUNK).min(solids.len());
-        evaluate(&mut solids[start..end]);
-        for solid in &solids[start..end] {
-            if let Err(e) = add_to_nodes(solid, at, forces, stable) {
-                // Every element still reports its state at x_n, as when all were
-                // evaluated before any was added.
-                evaluate(&mut solids[end..]);
-                return Err(e);
-            }
-        }
-        start = end;
+    let one = |solid: &mut Solid| solid.evaluate_at(at, dt);
+    if parallel {
+        solids.par_iter_mut().with_min_len(32).for_each(one);
+    } else {
+        solids.iter_mut().for_each(one);
     }
+    for solid in solids.iter() {
+        account(solid, at, forces, stable)?;
+    }
+    gather.update(solids, at.nodes.x.len());
+    gather.subtract(solids, forces, parallel);
     Ok(())
 }
 
-/// Adds one evaluated solid's forces to the nodes and limits the step, or turns its
+/// Adds one evaluated solid's dissipation and limits the step, or turns its
 /// evaluation error into the engine's (naming element and time).
 #[inline]
-fn add_to_nodes(
+fn account(
     solid: &Solid,
     at: &State,
     forces: &mut Forces,
@@ -292,37 +379,8 @@ fn add_to_nodes(
         },
     })?;
     forces.solid_dissipation += evaluated.dissipated;
-    let f = &solid.forces;
-    let nodal = &mut forces.nodal;
-    scatter_subtract(
-        &mut nodal[Category::Internal as usize],
-        &solid.nodes,
-        &f.stress,
-    );
-    scatter_subtract(
-        &mut nodal[Category::Hourglass as usize],
-        &solid.nodes,
-        &f.hourglass,
-    );
-    // Not compressing: the bulk-viscosity forces are zero, and subtracting zero
-    // changes no sum.
-    if f.compressing {
-        scatter_subtract(
-            &mut nodal[Category::Damping as usize],
-            &solid.nodes,
-            &f.bulk_viscosity,
-        );
-    }
     stable.limit(evaluated.dt, || format!("elements[{element}] (hex8)"));
     Ok(())
-}
-
-/// The nodes receive −f of an element's nodal forces `f`.
-#[inline]
-fn scatter_subtract(nodal: &mut [Vector3<f64>], nodes: &[usize; 8], f: &Nodal) {
-    for (i, &k) in nodes.iter().enumerate() {
-        nodal[k] -= Vector3::new(f[0][i], f[1][i], f[2][i]);
-    }
 }
 
 impl Solid {
@@ -421,7 +479,14 @@ mod tests {
         let nodes = free_nodes(&x.iter().map(|p| (*p, 1.0)).collect::<Vec<_>>());
         let mut solids = [solid];
         let (forces, stable) = evaluate_term(&nodes, &[], time, |at, forces, stable| {
-            add_solid_forces(&mut solids, at, 0.0, forces, stable)
+            add_solid_forces(
+                &mut solids,
+                &mut SolidGather::default(),
+                at,
+                0.0,
+                forces,
+                stable,
+            )
         })?;
         let [solid] = solids;
         Ok((solid, forces, stable))

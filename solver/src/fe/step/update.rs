@@ -7,6 +7,7 @@
 //! then x_{n+1} = x_n + Δt_{n+½} v_{n+½}, bodies move and place their slaved nodes.
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use crate::fe::assembly::Nodes;
 use crate::fe::energy::{Category, Energy, ALL_CATEGORIES, CATEGORIES};
@@ -14,6 +15,25 @@ use crate::fe::forces::Forces;
 use crate::fe::rigid::{Body, Wrench};
 
 type V3 = Vector3<f64>;
+
+/// Nodes per task of the nodal update. The energy sums are taken per chunk of this
+/// many nodes and the chunks' sums added in order, so they are the same bits on any
+/// number of threads (and, for a model of at most this many nodes, those of one
+/// sum over all nodes).
+const NODE_CHUNK: usize = 1024;
+
+/// Below this many nodes the nodal update runs on the calling thread: the work per
+/// node (a few dozen operations) does not pay for waking the thread pool.
+const PARALLEL_MIN_NODES: usize = 4096;
+
+/// One chunk's share of the energy account.
+#[derive(Clone, Copy, Default)]
+struct ChunkEnergy {
+    before: [f64; CATEGORIES],
+    after: [f64; CATEGORIES],
+    kinetic: f64,
+    jump: f64,
+}
 
 /// Whole-step value at t_n from the half-step values around it (`before` at
 /// t_n − Δt_{n−½}/2, `after` at t_n + Δt/2), linearly interpolated; the first step
@@ -54,22 +74,52 @@ pub(crate) fn update_velocities(
     let mut kinetic = 0.0;
     let mut jump = 0.0;
     let jump_weight = jump_weight(dt_before, dt);
-    for k in 0..nodes.x.len() {
-        if !nodes.integrated[k] {
-            continue;
+    {
+        let Nodes {
+            v,
+            mass,
+            integrated,
+            ..
+        } = &mut *nodes;
+        let (mass, integrated) = (&mass[..], &integrated[..]);
+        let chunk = |(c, v): (usize, &mut [V3])| {
+            let mut e = ChunkEnergy::default();
+            for (o, v) in v.iter_mut().enumerate() {
+                let k = c * NODE_CHUNK + o;
+                if !integrated[k] {
+                    continue;
+                }
+                let total: V3 = (0..CATEGORIES).map(|c| forces.nodal[c][k]).sum();
+                let v_before = *v;
+                let v_after = v_before + total * (dt_vel / mass[k]);
+                for c in 0..CATEGORIES {
+                    let f = forces.nodal[c][k];
+                    e.before[c] += f.dot(&v_before) * dt_before;
+                    e.after[c] += f.dot(&v_after) * dt;
+                }
+                let v_whole = whole_step(v_before, v_after, dt_before, dt);
+                e.kinetic += 0.5 * mass[k] * v_whole.norm_squared();
+                e.jump += 0.5 * mass[k] * jump_weight * (v_after - v_before).norm_squared();
+                *v = v_after;
+            }
+            e
+        };
+        let chunks: Vec<ChunkEnergy> = if v.len() >= PARALLEL_MIN_NODES {
+            v.par_chunks_mut(NODE_CHUNK)
+                .enumerate()
+                .map(chunk)
+                .collect()
+        } else {
+            v.chunks_mut(NODE_CHUNK).enumerate().map(chunk).collect()
+        };
+        for e in &chunks {
+            for c in 0..CATEGORIES {
+                before[c] += e.before[c];
+                after[c] += e.after[c];
+            }
+            kinetic += e.kinetic;
+            jump += e.jump;
         }
-        let total: V3 = (0..CATEGORIES).map(|c| forces.nodal[c][k]).sum();
-        let v_before = nodes.v[k];
-        let v_after = v_before + total * (dt_vel / nodes.mass[k]);
-        for c in 0..CATEGORIES {
-            let f = forces.nodal[c][k];
-            before[c] += f.dot(&v_before) * dt_before;
-            after[c] += f.dot(&v_after) * dt;
-        }
-        let v_whole = whole_step(v_before, v_after, dt_before, dt);
-        kinetic += 0.5 * nodes.mass[k] * v_whole.norm_squared();
-        jump += 0.5 * nodes.mass[k] * jump_weight * (v_after - v_before).norm_squared();
-        nodes.v[k] = v_after;
     }
     for (b, body) in bodies.iter_mut().enumerate() {
         // Gather: direct body wrenches plus the slaved nodes' forces, per category.
@@ -121,10 +171,26 @@ pub(crate) fn update_velocities(
 /// Positions from x_n to x_{n+1} = x_n + Δt v_{n+½} for free nodes; bodies move to
 /// t_n + Δt and place their slaved nodes (x_i = c + R r_i, v_i = v_c + ω × (x_i − c)).
 pub(crate) fn update_positions(dt: f64, time: f64, nodes: &mut Nodes, bodies: &mut [Body]) {
-    for k in 0..nodes.x.len() {
-        if nodes.integrated[k] {
-            nodes.x[k] += nodes.v[k] * dt;
+    let one = |((x, v), integrated): ((&mut V3, &V3), &bool)| {
+        if *integrated {
+            *x += v * dt;
         }
+    };
+    if nodes.x.len() >= PARALLEL_MIN_NODES {
+        nodes
+            .x
+            .par_iter_mut()
+            .zip(nodes.v.par_iter())
+            .zip(nodes.integrated.par_iter())
+            .with_min_len(NODE_CHUNK)
+            .for_each(one);
+    } else {
+        nodes
+            .x
+            .iter_mut()
+            .zip(nodes.v.iter())
+            .zip(nodes.integrated.iter())
+            .for_each(one);
     }
     let t_next = time + dt;
     for body in bodies.iter_mut() {
