@@ -119,103 +119,130 @@ const STEP_FACTOR_TOLERANCE: f64 = 1e-9;
 /// per element (about a microsecond) does not pay for waking the thread pool.
 const PARALLEL_MIN_SOLIDS: usize = 256;
 
-/// Nodes per parallel task of the force gather.
-const GATHER_MIN_NODES: usize = 256;
+/// Solids evaluated before their forces are added to the nodes: 512 × 600 bytes of
+/// forces stay in a core's L2 cache, and each chunk still splits into 16 parallel
+/// tasks of 32.
+const SCATTER_CHUNK: usize = 512;
 
-/// Which solid corners each node receives forces from, in element order: the
-/// incidence list (compressed rows, one per node) of the solids' connectivity.
-/// Built on the first evaluation and again whenever the number of solids or nodes
-/// changes (the connectivity of a solid never changes after assembly).
+/// Nodes per parallel task of the force gather.
+const GATHER_MIN_NODES: usize = 64;
+
+/// Which solid corners each node receives forces from, chunk by chunk of
+/// [`SCATTER_CHUNK`] solids, in element order: the incidence list (compressed
+/// rows, one per node a chunk touches) of the solids' connectivity. Built on the
+/// first evaluation and again whenever the number of solids or nodes changes (the
+/// connectivity of a solid never changes after assembly).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct SolidGather {
     /// The solid and node counts it was built for.
     solids: usize,
     nodes: usize,
-    /// Node k's corners are `corners[start[k]..start[k + 1]]`.
+    chunks: Vec<ChunkGather>,
+    /// The forces of a chunk's solids corner by corner, `[8 e + i]` for corner i
+    /// of its solid e: internal, damping (zero unless compressing), hourglass.
+    /// Written by each solid right after its evaluation (while they are in its
+    /// core's cache), so that the gather reads 72 contiguous bytes per corner
+    /// instead of nine values 64 bytes apart.
+    corners: Vec<[V3; 3]>,
+    /// The new nodal forces of a chunk's nodes (internal, damping, hourglass),
+    /// before they are stored.
+    scratch: Vec<[V3; 3]>,
+}
+
+/// One chunk's incidence.
+#[derive(Clone, Debug, Default)]
+struct ChunkGather {
+    /// The nodes the chunk's solids touch, ascending.
+    nodes: Vec<u32>,
+    /// `nodes[n]`'s corners are `corners[start[n]..start[n + 1]]`.
     start: Vec<u32>,
-    /// (solid, corner), ascending in solid.
-    corners: Vec<(u32, u8)>,
+    /// 8 e + i for corner i of the chunk's solid e, ascending in e.
+    corners: Vec<u32>,
 }
 
 impl SolidGather {
     /// The incidence of `solids` on `nodes` nodes.
     fn new(solids: &[Solid], nodes: usize) -> SolidGather {
-        let mut count = vec![0u32; nodes + 1];
-        for solid in solids {
-            for &k in &solid.nodes {
-                count[k + 1] += 1;
+        let mut chunks = Vec::new();
+        let mut widest = 0;
+        for chunk in solids.chunks(SCATTER_CHUNK) {
+            let mut all: Vec<(u32, u32)> = Vec::with_capacity(8 * chunk.len());
+            for (e, solid) in chunk.iter().enumerate() {
+                for (i, &k) in solid.nodes.iter().enumerate() {
+                    all.push((k as u32, (8 * e + i) as u32));
+                }
             }
-        }
-        for k in 0..nodes {
-            count[k + 1] += count[k];
-        }
-        let start = count;
-        let mut next: Vec<u32> = start[..nodes].to_vec();
-        let mut corners = vec![(0, 0); start[nodes] as usize];
-        // Solids in order: each node's list comes out ascending in solid.
-        for (e, solid) in solids.iter().enumerate() {
-            for (i, &k) in solid.nodes.iter().enumerate() {
-                corners[next[k] as usize] = (e as u32, i as u8);
-                next[k] += 1;
+            // Stable: each node's corners stay in element order.
+            all.sort_by_key(|&(k, _)| k);
+            let mut g = ChunkGather::default();
+            for (n, &(k, corner)) in all.iter().enumerate() {
+                if g.nodes.last() != Some(&k) {
+                    g.nodes.push(k);
+                    g.start.push(n as u32);
+                }
+                g.corners.push(corner);
             }
+            g.start.push(all.len() as u32);
+            widest = widest.max(g.nodes.len());
+            chunks.push(g);
         }
         SolidGather {
             solids: solids.len(),
             nodes,
-            start,
-            corners,
+            chunks,
+            corners: vec![[V3::zeros(); 3]; 8 * SCATTER_CHUNK.min(solids.len())],
+            scratch: vec![[V3::zeros(); 3]; widest],
         }
     }
 
     /// Builds the incidence if it is not that of `solids` on `nodes` nodes.
     fn update(&mut self, solids: &[Solid], nodes: usize) {
-        if self.solids != solids.len() || self.nodes != nodes || self.start.is_empty() {
+        if self.solids != solids.len() || self.nodes != nodes {
             *self = SolidGather::new(solids, nodes);
         }
     }
 
-    /// Subtracts every solid's forces from its nodes, node by node (in parallel
-    /// when `parallel`): each node takes its solids' forces in element order, the
-    /// order in which adding them solid by solid would, so the sums are the same
-    /// bits on any number of threads.
-    fn subtract(&self, solids: &[Solid], forces: &mut Forces, parallel: bool) {
+    /// Subtracts the forces of chunk `c` of `solids` from their nodes, node by
+    /// node (in parallel when `parallel`): each node takes its solids' forces in
+    /// element order, the order in which adding them solid by solid would, so the
+    /// sums are the same bits on any number of threads. The new values go to a
+    /// scratch row per node first and are then stored.
+    fn subtract(&mut self, c: usize, forces: &mut Forces, parallel: bool) {
         const _: () = assert!(
             Category::Internal as usize == 0
                 && Category::Damping as usize == 1
                 && Category::Hourglass as usize == 2
         );
+        let g = &self.chunks[c];
+        let corners = &self.corners;
+        let scratch = &mut self.scratch[..g.nodes.len()];
         let [internal, damping, hourglass, ..] = &mut forces.nodal;
-        let one =
-            |(k, ((internal, damping), hourglass)): (usize, ((&mut V3, &mut V3), &mut V3))| {
-                let range = self.start[k] as usize..self.start[k + 1] as usize;
-                for &(e, i) in &self.corners[range] {
-                    let f = &solids[e as usize].forces;
-                    let i = i as usize;
-                    *internal -= V3::new(f.stress[0][i], f.stress[1][i], f.stress[2][i]);
-                    *hourglass -= V3::new(f.hourglass[0][i], f.hourglass[1][i], f.hourglass[2][i]);
-                    // Not compressing: the bulk-viscosity forces are zero, and
-                    // subtracting zero changes no sum.
-                    if f.compressing {
-                        let b = &f.bulk_viscosity;
-                        *damping -= V3::new(b[0][i], b[1][i], b[2][i]);
-                    }
-                }
-            };
+        let (i_all, d_all, h_all) = (&internal[..], &damping[..], &hourglass[..]);
+        let one = |(n, out): (usize, &mut [V3; 3])| {
+            let k = g.nodes[n] as usize;
+            let (mut internal, mut damping, mut hourglass) = (i_all[k], d_all[k], h_all[k]);
+            let range = g.start[n] as usize..g.start[n + 1] as usize;
+            for &corner in &g.corners[range] {
+                let [f_internal, f_damping, f_hourglass] = &corners[corner as usize];
+                internal -= f_internal;
+                // Zero unless compressing, and subtracting zero changes no sum.
+                damping -= f_damping;
+                hourglass -= f_hourglass;
+            }
+            *out = [internal, damping, hourglass];
+        };
         if parallel {
-            internal
+            scratch
                 .par_iter_mut()
-                .zip(damping.par_iter_mut())
-                .zip(hourglass.par_iter_mut())
                 .enumerate()
                 .with_min_len(GATHER_MIN_NODES)
                 .for_each(one);
         } else {
-            internal
-                .iter_mut()
-                .zip(damping.iter_mut())
-                .zip(hourglass.iter_mut())
-                .enumerate()
-                .for_each(one);
+            scratch.iter_mut().enumerate().for_each(one);
+        }
+        for (&k, [i, d, h]) in g.nodes.iter().zip(scratch.iter()) {
+            let k = k as usize;
+            (internal[k], damping[k], hourglass[k]) = (*i, *d, *h);
         }
     }
 }
@@ -339,19 +366,50 @@ pub(crate) fn add_solid_forces(
     // Each element is evaluated on its own (on every core for a big mesh); then, in
     // element order on this thread, the errors, dissipation and stable steps; then
     // each node gathers its elements' forces in element order (on every core): the
-    // sums are the same bits whatever the number of threads.
+    // sums are the same bits whatever the number of threads. Done a chunk at a
+    // time, so that the forces are added while they are still in the cache (an
+    // element's are 600 bytes; a whole mesh's would be read back from memory).
     let parallel = solids.len() >= PARALLEL_MIN_SOLIDS;
-    let one = |solid: &mut Solid| solid.evaluate_at(at, dt);
-    if parallel {
-        solids.par_iter_mut().with_min_len(32).for_each(one);
-    } else {
-        solids.iter_mut().for_each(one);
-    }
-    for solid in solids.iter() {
-        account(solid, at, forces, stable)?;
-    }
+    let evaluate = |solids: &mut [Solid]| {
+        let one = |solid: &mut Solid| solid.evaluate_at(at, dt);
+        if parallel {
+            solids.par_iter_mut().with_min_len(32).for_each(one);
+        } else {
+            solids.iter_mut().for_each(one);
+        }
+    };
     gather.update(solids, at.nodes.x.len());
-    gather.subtract(solids, forces, parallel);
+    let mut start = 0;
+    for c in 0..gather.chunks.len() {
+        let end = (start + SCATTER_CHUNK).min(solids.len());
+        let corners = &mut gather.corners[..8 * (end - start)];
+        let one = |(solid, corners): (&mut Solid, &mut [[V3; 3]])| {
+            solid.evaluate_at(at, dt);
+            solid.forces_by_corner(corners);
+        };
+        if parallel {
+            solids[start..end]
+                .par_iter_mut()
+                .zip(corners.par_chunks_mut(8))
+                .with_min_len(32)
+                .for_each(one);
+        } else {
+            solids[start..end]
+                .iter_mut()
+                .zip(corners.chunks_mut(8))
+                .for_each(one);
+        }
+        for solid in &solids[start..end] {
+            if let Err(e) = account(solid, at, forces, stable) {
+                // Every element still reports its state at x_n, as when all were
+                // evaluated before any was added.
+                evaluate(&mut solids[end..]);
+                return Err(e);
+            }
+        }
+        gather.subtract(c, forces, parallel);
+        start = end;
+    }
     Ok(())
 }
 
@@ -384,6 +442,26 @@ fn account(
 }
 
 impl Solid {
+    /// The last evaluation's forces corner by corner into `corners` (eight):
+    /// internal, damping (zero unless compressing), hourglass.
+    #[inline]
+    fn forces_by_corner(&self, corners: &mut [[V3; 3]]) {
+        let f = &self.forces;
+        for (i, c) in corners.iter_mut().enumerate() {
+            let b = &f.bulk_viscosity;
+            let damping = if f.compressing {
+                V3::new(b[0][i], b[1][i], b[2][i])
+            } else {
+                V3::zeros()
+            };
+            *c = [
+                V3::new(f.stress[0][i], f.stress[1][i], f.stress[2][i]),
+                damping,
+                V3::new(f.hourglass[0][i], f.hourglass[1][i], f.hourglass[2][i]),
+            ];
+        }
+    }
+
     /// Evaluates the element at the state `at` (`dt` after its committed viscous
     /// state) and keeps the result in `evaluated` and the state fields; the error,
     /// if any, is turned into the engine's (naming element and time) by the caller.
