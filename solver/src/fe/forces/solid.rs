@@ -202,12 +202,12 @@ impl SolidGather {
         }
     }
 
-    /// Subtracts the forces of chunk `c` of `solids` from their nodes, node by
-    /// node (in parallel when `parallel`): each node takes its solids' forces in
+    /// Subtracts the forces of chunk `c` of the solids from their nodes, node by
+    /// node in parallel: each node takes its solids' forces in
     /// element order, the order in which adding them solid by solid would, so the
     /// sums are the same bits on any number of threads. The new values go to a
     /// scratch row per node first and are then stored.
-    fn subtract(&mut self, c: usize, forces: &mut Forces, parallel: bool) {
+    fn subtract(&mut self, c: usize, forces: &mut Forces) {
         const _: () = assert!(
             Category::Internal as usize == 0
                 && Category::Damping as usize == 1
@@ -231,15 +231,11 @@ impl SolidGather {
             }
             *out = [internal, damping, hourglass];
         };
-        if parallel {
-            scratch
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(GATHER_MIN_NODES)
-                .for_each(one);
-        } else {
-            scratch.iter_mut().enumerate().for_each(one);
-        }
+        scratch
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(GATHER_MIN_NODES)
+            .for_each(one);
         for (&k, [i, d, h]) in g.nodes.iter().zip(scratch.iter()) {
             let k = k as usize;
             (internal[k], damping[k], hourglass[k]) = (*i, *d, *h);
@@ -378,6 +374,25 @@ pub(crate) fn add_solid_forces(
             solids.iter_mut().for_each(one);
         }
     };
+    // On one thread the forces are added solid by solid (the same order of
+    // subtractions per node as the gather, so the same bits, without its copies).
+    let gathered = parallel && rayon::current_num_threads() > 1;
+    if !gathered {
+        let mut start = 0;
+        while start < solids.len() {
+            let end = (start + SCATTER_CHUNK).min(solids.len());
+            evaluate(&mut solids[start..end]);
+            for solid in &solids[start..end] {
+                if let Err(e) = account(solid, at, forces, stable) {
+                    evaluate(&mut solids[end..]);
+                    return Err(e);
+                }
+                scatter_subtract(solid, forces);
+            }
+            start = end;
+        }
+        return Ok(());
+    }
     gather.update(solids, at.nodes.x.len());
     let mut start = 0;
     for c in 0..gather.chunks.len() {
@@ -387,16 +402,11 @@ pub(crate) fn add_solid_forces(
             solid.evaluate_at(at, dt);
             solid.forces_by_corner(corners);
         };
-        if parallel {
+        {
             solids[start..end]
                 .par_iter_mut()
                 .zip(corners.par_chunks_mut(8))
                 .with_min_len(32)
-                .for_each(one);
-        } else {
-            solids[start..end]
-                .iter_mut()
-                .zip(corners.chunks_mut(8))
                 .for_each(one);
         }
         for solid in &solids[start..end] {
@@ -407,10 +417,27 @@ pub(crate) fn add_solid_forces(
                 return Err(e);
             }
         }
-        gather.subtract(c, forces, parallel);
+        gather.subtract(c, forces);
         start = end;
     }
     Ok(())
+}
+
+/// The nodes receive −f of a solid's nodal forces, solid by solid (one thread).
+#[inline]
+fn scatter_subtract(solid: &Solid, forces: &mut Forces) {
+    let f = &solid.forces;
+    let [internal, damping, hourglass, ..] = &mut forces.nodal;
+    for (i, &k) in solid.nodes.iter().enumerate() {
+        internal[k] -= V3::new(f.stress[0][i], f.stress[1][i], f.stress[2][i]);
+        hourglass[k] -= V3::new(f.hourglass[0][i], f.hourglass[1][i], f.hourglass[2][i]);
+        // Not compressing: the bulk-viscosity forces are zero, and subtracting zero
+        // changes no sum.
+        if f.compressing {
+            let b = &f.bulk_viscosity;
+            damping[k] -= V3::new(b[0][i], b[1][i], b[2][i]);
+        }
+    }
 }
 
 /// Adds one evaluated solid's dissipation and limits the step, or turns its
