@@ -124,6 +124,127 @@ const PARALLEL_MIN_SOLIDS: usize = 256;
 /// tasks of 32.
 const SCATTER_CHUNK: usize = 512;
 
+/// Nodes per parallel task of the force gather.
+const GATHER_MIN_NODES: usize = 64;
+
+/// Which solid corners each node receives forces from, chunk by chunk of
+/// [`SCATTER_CHUNK`] solids, in element order: the incidence list (compressed
+/// rows, one per node a chunk touches) of the solids' connectivity. Built on the
+/// first evaluation and again whenever the number of solids or nodes changes (the
+/// connectivity of a solid never changes after assembly).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SolidGather {
+    /// The solid and node counts it was built for.
+    solids: usize,
+    nodes: usize,
+    chunks: Vec<ChunkGather>,
+    /// The forces of a chunk's solids corner by corner, `[8 e + i]` for corner i
+    /// of its solid e: internal, damping (zero unless compressing), hourglass.
+    /// Written by each solid right after its evaluation (while they are in its
+    /// core's cache), so that the gather reads 72 contiguous bytes per corner
+    /// instead of nine values 64 bytes apart.
+    corners: Vec<[V3; 3]>,
+    /// The new nodal forces of a chunk's nodes (internal, damping, hourglass),
+    /// before they are stored.
+    scratch: Vec<[V3; 3]>,
+}
+
+/// One chunk's incidence.
+#[derive(Clone, Debug, Default)]
+struct ChunkGather {
+    /// The nodes the chunk's solids touch, ascending.
+    nodes: Vec<u32>,
+    /// `nodes[n]`'s corners are `corners[start[n]..start[n + 1]]`.
+    start: Vec<u32>,
+    /// 8 e + i for corner i of the chunk's solid e, ascending in e.
+    corners: Vec<u32>,
+}
+
+impl SolidGather {
+    /// The incidence of `solids` on `nodes` nodes.
+    fn new(solids: &[Solid], nodes: usize) -> SolidGather {
+        let mut chunks = Vec::new();
+        let mut widest = 0;
+        for chunk in solids.chunks(SCATTER_CHUNK) {
+            let mut all: Vec<(u32, u32)> = Vec::with_capacity(8 * chunk.len());
+            for (e, solid) in chunk.iter().enumerate() {
+                for (i, &k) in solid.nodes.iter().enumerate() {
+                    all.push((k as u32, (8 * e + i) as u32));
+                }
+            }
+            // Stable: each node's corners stay in element order.
+            all.sort_by_key(|&(k, _)| k);
+            let mut g = ChunkGather::default();
+            for (n, &(k, corner)) in all.iter().enumerate() {
+                if g.nodes.last() != Some(&k) {
+                    g.nodes.push(k);
+                    g.start.push(n as u32);
+                }
+                g.corners.push(corner);
+            }
+            g.start.push(all.len() as u32);
+            widest = widest.max(g.nodes.len());
+            chunks.push(g);
+        }
+        SolidGather {
+            solids: solids.len(),
+            nodes,
+            chunks,
+            corners: vec![[V3::zeros(); 3]; 8 * SCATTER_CHUNK.min(solids.len())],
+            scratch: vec![[V3::zeros(); 3]; widest],
+        }
+    }
+
+    /// Builds the incidence if it is not that of `solids` on `nodes` nodes.
+    fn update(&mut self, solids: &[Solid], nodes: usize) {
+        if self.solids != solids.len() || self.nodes != nodes {
+            *self = SolidGather::new(solids, nodes);
+        }
+    }
+
+    /// Subtracts the forces of chunk `c` of the solids from their nodes, node by
+    /// node in parallel: each node takes its solids' forces in
+    /// element order, the order in which adding them solid by solid would, so the
+    /// sums are the same bits on any number of threads. The new values go to a
+    /// scratch row per node first and are then stored.
+    fn subtract(&mut self, c: usize, forces: &mut Forces) {
+        const _: () = assert!(
+            Category::Internal as usize == 0
+                && Category::Damping as usize == 1
+                && Category::Hourglass as usize == 2
+        );
+        let g = &self.chunks[c];
+        let corners = &self.corners;
+        let scratch = &mut self.scratch[..g.nodes.len()];
+        let [internal, damping, hourglass, ..] = &mut forces.nodal;
+        let (i_all, d_all, h_all) = (&internal[..], &damping[..], &hourglass[..]);
+        let one = |(n, out): (usize, &mut [V3; 3])| {
+            let k = g.nodes[n] as usize;
+            let (mut internal, mut damping, mut hourglass) = (i_all[k], d_all[k], h_all[k]);
+            let range = g.start[n] as usize..g.start[n + 1] as usize;
+            for &corner in &g.corners[range] {
+                let [f_internal, f_damping, f_hourglass] = &corners[corner as usize];
+                internal -= f_internal;
+                // Zero unless compressing, and subtracting zero changes no sum.
+                damping -= f_damping;
+                hourglass -= f_hourglass;
+            }
+            *out = [internal, damping, hourglass];
+        };
+        scratch
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(GATHER_MIN_NODES)
+            .for_each(one);
+        for (&k, [i, d, h]) in g.nodes.iter().zip(scratch.iter()) {
+            let k = k as usize;
+            (internal[k], damping[k], hourglass[k]) = (*i, *d, *h);
+        }
+    }
+}
+
+type V3 = Vector3<f64>;
+
 /// What a viewer shows of a hex8 element: its state at the centre at the last
 /// force evaluation ([`crate::fe::Simulation::solid_state`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -232,16 +353,18 @@ impl Solid {
 /// the energy their dashpots dissipated over it goes to `forces.solid_dissipation`.
 pub(crate) fn add_solid_forces(
     solids: &mut [Solid],
+    gather: &mut SolidGather,
     at: &State,
     dt: f64,
     forces: &mut Forces,
     stable: &mut StableStep,
 ) -> Result<(), SimError> {
-    // Each element is evaluated on its own (on every core for a big mesh), then the
-    // forces are added to the nodes in element order, on this thread: the sums are the
-    // same bits whatever the number of threads. Done a chunk at a time, so that the
-    // forces are added while they are still in the cache (an element's are 600
-    // bytes; a whole mesh's would be read back from memory).
+    // Each element is evaluated on its own (on every core for a big mesh); then, in
+    // element order on this thread, the errors, dissipation and stable steps; then
+    // each node gathers its elements' forces in element order (on every core): the
+    // sums are the same bits whatever the number of threads. Done a chunk at a
+    // time, so that the forces are added while they are still in the cache (an
+    // element's are 600 bytes; a whole mesh's would be read back from memory).
     let parallel = solids.len() >= PARALLEL_MIN_SOLIDS;
     let evaluate = |solids: &mut [Solid]| {
         let one = |solid: &mut Solid| solid.evaluate_at(at, dt);
@@ -251,27 +374,76 @@ pub(crate) fn add_solid_forces(
             solids.iter_mut().for_each(one);
         }
     };
+    // On one thread the forces are added solid by solid (the same order of
+    // subtractions per node as the gather, so the same bits, without its copies).
+    let gathered = parallel && rayon::current_num_threads() > 1;
+    if !gathered {
+        let mut start = 0;
+        while start < solids.len() {
+            let end = (start + SCATTER_CHUNK).min(solids.len());
+            evaluate(&mut solids[start..end]);
+            for solid in &solids[start..end] {
+                if let Err(e) = account(solid, at, forces, stable) {
+                    evaluate(&mut solids[end..]);
+                    return Err(e);
+                }
+                scatter_subtract(solid, forces);
+            }
+            start = end;
+        }
+        return Ok(());
+    }
+    gather.update(solids, at.nodes.x.len());
     let mut start = 0;
-    while start < solids.len() {
+    for c in 0..gather.chunks.len() {
         let end = (start + SCATTER_CHUNK).min(solids.len());
-        evaluate(&mut solids[start..end]);
+        let corners = &mut gather.corners[..8 * (end - start)];
+        let one = |(solid, corners): (&mut Solid, &mut [[V3; 3]])| {
+            solid.evaluate_at(at, dt);
+            solid.forces_by_corner(corners);
+        };
+        {
+            solids[start..end]
+                .par_iter_mut()
+                .zip(corners.par_chunks_mut(8))
+                .with_min_len(32)
+                .for_each(one);
+        }
         for solid in &solids[start..end] {
-            if let Err(e) = add_to_nodes(solid, at, forces, stable) {
+            if let Err(e) = account(solid, at, forces, stable) {
                 // Every element still reports its state at x_n, as when all were
                 // evaluated before any was added.
                 evaluate(&mut solids[end..]);
                 return Err(e);
             }
         }
+        gather.subtract(c, forces);
         start = end;
     }
     Ok(())
 }
 
-/// Adds one evaluated solid's forces to the nodes and limits the step, or turns its
+/// The nodes receive −f of a solid's nodal forces, solid by solid (one thread).
+#[inline]
+fn scatter_subtract(solid: &Solid, forces: &mut Forces) {
+    let f = &solid.forces;
+    let [internal, damping, hourglass, ..] = &mut forces.nodal;
+    for (i, &k) in solid.nodes.iter().enumerate() {
+        internal[k] -= V3::new(f.stress[0][i], f.stress[1][i], f.stress[2][i]);
+        hourglass[k] -= V3::new(f.hourglass[0][i], f.hourglass[1][i], f.hourglass[2][i]);
+        // Not compressing: the bulk-viscosity forces are zero, and subtracting zero
+        // changes no sum.
+        if f.compressing {
+            let b = &f.bulk_viscosity;
+            damping[k] -= V3::new(b[0][i], b[1][i], b[2][i]);
+        }
+    }
+}
+
+/// Adds one evaluated solid's dissipation and limits the step, or turns its
 /// evaluation error into the engine's (naming element and time).
 #[inline]
-fn add_to_nodes(
+fn account(
     solid: &Solid,
     at: &State,
     forces: &mut Forces,
@@ -292,40 +464,31 @@ fn add_to_nodes(
         },
     })?;
     forces.solid_dissipation += evaluated.dissipated;
-    let f = &solid.forces;
-    let nodal = &mut forces.nodal;
-    scatter_subtract(
-        &mut nodal[Category::Internal as usize],
-        &solid.nodes,
-        &f.stress,
-    );
-    scatter_subtract(
-        &mut nodal[Category::Hourglass as usize],
-        &solid.nodes,
-        &f.hourglass,
-    );
-    // Not compressing: the bulk-viscosity forces are zero, and subtracting zero
-    // changes no sum.
-    if f.compressing {
-        scatter_subtract(
-            &mut nodal[Category::Damping as usize],
-            &solid.nodes,
-            &f.bulk_viscosity,
-        );
-    }
     stable.limit(evaluated.dt, || format!("elements[{element}] (hex8)"));
     Ok(())
 }
 
-/// The nodes receive −f of an element's nodal forces `f`.
-#[inline]
-fn scatter_subtract(nodal: &mut [Vector3<f64>], nodes: &[usize; 8], f: &Nodal) {
-    for (i, &k) in nodes.iter().enumerate() {
-        nodal[k] -= Vector3::new(f[0][i], f[1][i], f[2][i]);
-    }
-}
-
 impl Solid {
+    /// The last evaluation's forces corner by corner into `corners` (eight):
+    /// internal, damping (zero unless compressing), hourglass.
+    #[inline]
+    fn forces_by_corner(&self, corners: &mut [[V3; 3]]) {
+        let f = &self.forces;
+        for (i, c) in corners.iter_mut().enumerate() {
+            let b = &f.bulk_viscosity;
+            let damping = if f.compressing {
+                V3::new(b[0][i], b[1][i], b[2][i])
+            } else {
+                V3::zeros()
+            };
+            *c = [
+                V3::new(f.stress[0][i], f.stress[1][i], f.stress[2][i]),
+                damping,
+                V3::new(f.hourglass[0][i], f.hourglass[1][i], f.hourglass[2][i]),
+            ];
+        }
+    }
+
     /// Evaluates the element at the state `at` (`dt` after its committed viscous
     /// state) and keeps the result in `evaluated` and the state fields; the error,
     /// if any, is turned into the engine's (naming element and time) by the caller.
@@ -421,7 +584,14 @@ mod tests {
         let nodes = free_nodes(&x.iter().map(|p| (*p, 1.0)).collect::<Vec<_>>());
         let mut solids = [solid];
         let (forces, stable) = evaluate_term(&nodes, &[], time, |at, forces, stable| {
-            add_solid_forces(&mut solids, at, 0.0, forces, stable)
+            add_solid_forces(
+                &mut solids,
+                &mut SolidGather::default(),
+                at,
+                0.0,
+                forces,
+                stable,
+            )
         })?;
         let [solid] = solids;
         Ok((solid, forces, stable))
