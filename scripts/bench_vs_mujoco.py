@@ -2,11 +2,12 @@
 """Our rigid closed loop against MuJoCo, in one run on one machine.
 
 MuJoCo's myoElbow (MyoSuite's `myoelbow_1dof6muscles.xml`: one hinge, six muscles,
-at its own 2 ms step) with every control at 0.05, 2 s simulated, best of 5; and
+at its own 2 ms step) with every control at 0.05, 2 s simulated, best of 9; and
 `armsim run 32` (the rigid arm, the controller through the packaged FMU at 1 ms,
-2 s), best of 5 by its summary's `wall_time_s`, with each integrator: `--integrator
+2 s), best of 9 by its summary's `wall_time_s`, with each integrator: `--integrator
 reduced` (the elbow angle as the one coordinate) and `--integrator fe` (the FE
-engine). Prints the real-time factors and the ratios to MuJoCo's. Installs `mujoco` and `myo-sim` (pinned) into the repository's .venv
+engine). The three are timed in turn, round after round. Prints the real-time
+factors and the ratios to MuJoCo's. Installs `mujoco` and `myo-sim` (pinned) into the repository's .venv
 when they are missing; builds nothing: run `scripts/build_fmu.sh` and
 `cargo build --release -p solver --bin armsim` first (scripts/run.sh does both).
 
@@ -84,15 +85,24 @@ def armsim_factor(repeat: int, armsim: str, fmu: str, integrator: str):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=9)
     ap.add_argument("--armsim", default=str(ROOT / "target/release/armsim"))
     ap.add_argument("--fmu", default=str(ROOT / "dist/NeuromuscularController.fmu"))
     args = ap.parse_args()
     if args.repeat < 1:
         print(f"bench_vs_mujoco: --repeat {args.repeat}: must be at least 1", file=sys.stderr)
         return 1
-    mj = mujoco_factor(args.repeat)
-    ours = [armsim_factor(args.repeat, args.armsim, args.fmu, i) for i in ("reduced", "fe")]
+    # Interleaved, one of each per round, so that a slow spell of the machine
+    # (a shared host) falls on all three alike; the best of each over the rounds.
+    mj, reduced, fe = None, None, None
+    for _ in range(args.repeat):
+        m = mujoco_factor(1)
+        r = armsim_factor(1, args.armsim, args.fmu, "reduced")
+        f = armsim_factor(1, args.armsim, args.fmu, "fe")
+        mj = m if mj is None or m["wall_s"] < mj["wall_s"] else mj
+        reduced = r if reduced is None or r["wall_s"] < reduced["wall_s"] else reduced
+        fe = f if fe is None or f["wall_s"] < fe["wall_s"] else fe
+    ours = [reduced, fe]
     print(f"MuJoCo {mj['version']} myoElbow (1 DOF, {mj['muscles']} muscles, Δt = {mj['timestep_s'] * 1e3:g} ms, "
           f"{mj['steps']} steps): {mj['wall_s'] * 1e3:.2f} ms for {SIMULATED_S:g} s → {mj['real_time_factor']:.0f}× real time")
     for o in ours:

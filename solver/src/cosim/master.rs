@@ -508,9 +508,7 @@ fn record(
     tr.extensor_activation.push(out.extensor_activation);
     tr.flexor_excitation.push(out.flexor_excitation);
     tr.extensor_excitation.push(out.extensor_excitation);
-    for (i, &e) in fe.muscle_elements.iter().enumerate() {
-        tr.muscle_force[i].push(sim.element_force(e)?);
-    }
+    sim.each_element_force(&fe.muscle_elements, &mut |i, f| tr.muscle_force[i].push(f))?;
     if let (Some(rig), Some(f)) = (&fe.rig, tr.rig_spring_force.as_mut()) {
         f.push(sim.element_force(rig.spring_element)?);
     }

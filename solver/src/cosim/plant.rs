@@ -32,6 +32,18 @@ pub trait Plant {
     fn advance(&mut self, to: f64) -> Result<(), SimError>;
     /// Axial force [N] of model element `element` (a muscle or a spring).
     fn element_force(&mut self, element: usize) -> Result<f64, SimError>;
+    /// `each(i, force)` for every `elements[i]` (one call for the twelve muscles
+    /// the master records per sample, rather than twelve).
+    fn each_element_force(
+        &mut self,
+        elements: &[usize],
+        each: &mut dyn FnMut(usize, f64),
+    ) -> Result<(), SimError> {
+        for (i, &e) in elements.iter().enumerate() {
+            each(i, self.element_force(e)?);
+        }
+        Ok(())
+    }
     fn energies(&self) -> Energies;
     /// The elbow's damping [N m s/rad] from now on.
     fn set_elbow_damping(&mut self, damping: f64) -> Result<(), SimError>;
@@ -98,6 +110,13 @@ impl Plant for ReducedSimulation {
     }
     fn element_force(&mut self, element: usize) -> Result<f64, SimError> {
         ReducedSimulation::element_force(self, element)
+    }
+    fn each_element_force(
+        &mut self,
+        elements: &[usize],
+        each: &mut dyn FnMut(usize, f64),
+    ) -> Result<(), SimError> {
+        ReducedSimulation::each_element_force(self, elements, each)
     }
     fn energies(&self) -> Energies {
         ReducedSimulation::energies(self)

@@ -65,39 +65,43 @@ fn bad(path: impl Into<String>, message: impl Into<String>) -> DeckError {
     DeckError::invalid(path, message)
 }
 
-fn finite_vec(path: &str, v: &Vector3<f64>) -> Result<(), DeckError> {
+// The checks take the value's path as a closure, called only when the check
+// fails: every model built is validated, and formatting the paths of values that
+// are fine was most of the cost of building a small model.
+
+fn finite_vec(path: impl Fn() -> String, v: &Vector3<f64>) -> Result<(), DeckError> {
     if v.iter().all(|c| c.is_finite()) {
         Ok(())
     } else {
         Err(bad(
-            path,
+            path(),
             format!("[{}, {}, {}] is not finite", v.x, v.y, v.z),
         ))
     }
 }
 
-fn positive(path: &str, v: f64) -> Result<(), DeckError> {
+fn positive(path: impl Fn() -> String, v: f64) -> Result<(), DeckError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(bad(path, format!("{v} must be positive")))
+        Err(bad(path(), format!("{v} must be positive")))
     }
 }
 
-fn non_negative(path: &str, v: f64) -> Result<(), DeckError> {
+fn non_negative(path: impl Fn() -> String, v: f64) -> Result<(), DeckError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(bad(path, format!("{v} must be ≥ 0")))
+        Err(bad(path(), format!("{v} must be ≥ 0")))
     }
 }
 
-fn unit_axis(path: &str, v: &Vector3<f64>) -> Result<(), DeckError> {
-    finite_vec(path, v)?;
+fn unit_axis(path: impl Fn() -> String, v: &Vector3<f64>) -> Result<(), DeckError> {
+    finite_vec(&path, v)?;
     if v.norm() > 0.0 {
         Ok(())
     } else {
-        Err(bad(path, "the axis has zero length"))
+        Err(bad(path(), "the axis has zero length"))
     }
 }
 
@@ -106,12 +110,12 @@ struct Checker<'a> {
 }
 
 impl Checker<'_> {
-    fn node(&self, path: String, node: usize) -> Result<(), DeckError> {
+    fn node(&self, path: impl Fn() -> String, node: usize) -> Result<(), DeckError> {
         if node < self.model.nodes.len() {
             Ok(())
         } else {
             Err(bad(
-                path,
+                path(),
                 format!(
                     "node {node} does not exist (the deck has {} nodes)",
                     self.model.nodes.len()
@@ -162,9 +166,9 @@ impl Checker<'_> {
 pub fn validate(model: &Model) -> Result<(), DeckError> {
     let c = Checker { model };
     for (i, n) in model.nodes.iter().enumerate() {
-        finite_vec(&format!("nodes[{i}].position"), &n.position)?;
-        finite_vec(&format!("nodes[{i}].velocity"), &n.velocity)?;
-        non_negative(&format!("nodes[{i}].mass"), n.mass)?;
+        finite_vec(|| format!("nodes[{i}].position"), &n.position)?;
+        finite_vec(|| format!("nodes[{i}].velocity"), &n.velocity)?;
+        non_negative(|| format!("nodes[{i}].mass"), n.mass)?;
     }
     for (name, m) in &model.materials {
         let p = format!("materials.{name}");
@@ -175,8 +179,8 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 poisson,
                 hourglass,
             } => {
-                positive(&format!("{p}.density"), *density)?;
-                positive(&format!("{p}.young"), *young)?;
+                positive(|| format!("{p}.density"), *density)?;
+                positive(|| format!("{p}.young"), *young)?;
                 if !(poisson.is_finite() && *poisson > -1.0 && *poisson < 0.5) {
                     return Err(bad(
                         format!("{p}.poisson"),
@@ -184,7 +188,7 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                     ));
                 }
                 if let Some(h) = hourglass {
-                    non_negative(&format!("{p}.hourglass"), *h)?;
+                    non_negative(|| format!("{p}.hourglass"), *h)?;
                 }
                 let nh = crate::fe::materials::neo_hookean::NeoHookean {
                     density: *density,
@@ -200,7 +204,7 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 prony,
                 hourglass,
             } => {
-                positive(&format!("{p}.density"), *density)?;
+                positive(|| format!("{p}.density"), *density)?;
                 if ogden.is_empty() {
                     return Err(bad(format!("{p}.ogden"), "needs at least one term"));
                 }
@@ -227,11 +231,11 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 }
                 for (k, t) in prony.iter().enumerate() {
                     let q = format!("{p}.prony[{k}]");
-                    non_negative(&format!("{q}.shear_modulus"), t.shear_modulus)?;
-                    positive(&format!("{q}.decay"), t.decay)?;
+                    non_negative(|| format!("{q}.shear_modulus"), t.shear_modulus)?;
+                    positive(|| format!("{q}.decay"), t.decay)?;
                 }
                 if let Some(h) = hourglass {
-                    non_negative(&format!("{p}.hourglass"), *h)?;
+                    non_negative(|| format!("{p}.hourglass"), *h)?;
                 }
                 let op = crate::fe::materials::OgdenProny {
                     density: *density,
@@ -255,7 +259,7 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 part,
             } => {
                 for (k, &n) in nodes.iter().enumerate() {
-                    c.node(format!("{p}.nodes[{k}]"), n)?;
+                    c.node(|| format!("{p}.nodes[{k}]"), n)?;
                 }
                 let distinct: HashSet<_> = nodes.iter().collect();
                 if distinct.len() != 8 {
@@ -277,8 +281,8 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 part,
                 ..
             } => {
-                c.node(format!("{p}.origin"), *origin)?;
-                c.node(format!("{p}.insertion"), *insertion)?;
+                c.node(|| format!("{p}.origin"), *origin)?;
+                c.node(|| format!("{p}.insertion"), *insertion)?;
                 if origin == insertion && via.is_empty() {
                     return Err(bad(
                         format!("{p}.insertion"),
@@ -287,18 +291,20 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 }
                 for (k, v) in via.iter().enumerate() {
                     match v {
-                        ViaPoint::Node { node } => c.node(format!("{p}.via[{k}].node"), *node)?,
+                        ViaPoint::Node { node } => {
+                            c.node(|| format!("{p}.via[{k}].node"), *node)?
+                        }
                         ViaPoint::Body { body, position } => {
                             c.body(format!("{p}.via[{k}].body"), *body)?;
-                            finite_vec(&format!("{p}.via[{k}].position"), position)?;
+                            finite_vec(|| format!("{p}.via[{k}].position"), position)?;
                         }
                     }
                 }
                 c.material(format!("{p}.material"), material, true)?;
-                positive(&format!("{p}.pcsa"), *pcsa)?;
-                positive(&format!("{p}.l_opt"), *l_opt)?;
-                positive(&format!("{p}.c_sh"), *c_sh)?;
-                non_negative(&format!("{p}.mass"), *mass)?;
+                positive(|| format!("{p}.pcsa"), *pcsa)?;
+                positive(|| format!("{p}.l_opt"), *l_opt)?;
+                positive(|| format!("{p}.c_sh"), *c_sh)?;
+                non_negative(|| format!("{p}.mass"), *mass)?;
                 if !(0.0..=1.0).contains(activation) {
                     return Err(bad(
                         format!("{p}.activation"),
@@ -324,7 +330,7 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                         .map_err(|e| bad(format!("{p}.damping.{e}"), "").strip())?;
                 }
                 if let Some(l0) = rest_length {
-                    non_negative(&format!("{p}.rest_length"), *l0)?;
+                    non_negative(|| format!("{p}.rest_length"), *l0)?;
                 }
                 c.part(format!("{p}.part"), part)?;
             }
@@ -341,8 +347,8 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 c.part(format!("{p}.part"), part)?;
             }
             Element::PointMass { node, mass } => {
-                c.node(format!("{p}.node"), *node)?;
-                non_negative(&format!("{p}.mass"), *mass)?;
+                c.node(|| format!("{p}.node"), *node)?;
+                non_negative(|| format!("{p}.mass"), *mass)?;
             }
             Element::Beam {
                 bodies,
@@ -360,7 +366,7 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
     for (b, body) in model.rigid_bodies.iter().enumerate() {
         let p = format!("rigid_bodies[{b}]");
         for (k, &n) in body.nodes.iter().enumerate() {
-            c.node(format!("{p}.nodes[{k}]"), n)?;
+            c.node(|| format!("{p}.nodes[{k}]"), n)?;
             if let Some(other) = owner[n] {
                 return Err(bad(
                     format!("{p}.nodes[{k}]"),
@@ -370,17 +376,17 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
             owner[n] = Some(b);
         }
         for (k, lump) in body.extra_mass.iter().enumerate() {
-            non_negative(&format!("{p}.extra_mass[{k}].mass"), lump.mass)?;
-            finite_vec(&format!("{p}.extra_mass[{k}].center"), &lump.center)?;
+            non_negative(|| format!("{p}.extra_mass[{k}].mass"), lump.mass)?;
+            finite_vec(|| format!("{p}.extra_mass[{k}].center"), &lump.center)?;
             if lump.inertia.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(bad(format!("{p}.extra_mass[{k}].inertia"), "not finite"));
             }
         }
-        finite_vec(&format!("{p}.velocity"), &body.velocity)?;
-        finite_vec(&format!("{p}.angular_velocity"), &body.angular_velocity)?;
+        finite_vec(|| format!("{p}.velocity"), &body.velocity)?;
+        finite_vec(|| format!("{p}.angular_velocity"), &body.angular_velocity)?;
         if let Motion::PrescribedRotation { point, axis, angle } = &body.motion {
-            finite_vec(&format!("{p}.motion.point"), point)?;
-            unit_axis(&format!("{p}.motion.axis"), axis)?;
+            finite_vec(|| format!("{p}.motion.point"), point)?;
+            unit_axis(|| format!("{p}.motion.axis"), axis)?;
             angle
                 .validate()
                 .map_err(|e| bad(format!("{p}.motion.angle.{e}"), "").strip())?;
@@ -400,8 +406,8 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 initial_angle,
                 ..
             } => {
-                unit_axis(&format!("{p}.axis"), axis)?;
-                non_negative(&format!("{p}.damping"), *damping)?;
+                unit_axis(|| format!("{p}.axis"), axis)?;
+                non_negative(|| format!("{p}.damping"), *damping)?;
                 if !initial_angle.is_finite() {
                     return Err(bad(format!("{p}.initial_angle"), "not finite"));
                 }
@@ -412,8 +418,11 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                         stiffness,
                         stiffness_outside,
                     }) => {
-                        non_negative(&format!("{p}.spring.stiffness"), *stiffness)?;
-                        non_negative(&format!("{p}.spring.stiffness_outside"), *stiffness_outside)?;
+                        non_negative(|| format!("{p}.spring.stiffness"), *stiffness)?;
+                        non_negative(
+                            || format!("{p}.spring.stiffness_outside"),
+                            *stiffness_outside,
+                        )?;
                         if !(range[0].is_finite() && range[1].is_finite() && range[0] < range[1]) {
                             return Err(bad(format!("{p}.spring.range"), "needs lo < hi"));
                         }
@@ -453,10 +462,10 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
             }
         }
         c.body(format!("{p}.body_b"), *body_b)?;
-        finite_vec(&format!("{p}.point"), point)?;
+        finite_vec(|| format!("{p}.point"), point)?;
         if let Some(k) = k {
             // 0: no constraint, the joint only measures (a sensor on a contact joint).
-            non_negative(&format!("{p}.penalty_stiffness"), *k)?;
+            non_negative(|| format!("{p}.penalty_stiffness"), *k)?;
         }
     }
     for (l, load) in model.loads.iter().enumerate() {
@@ -466,15 +475,15 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 acceleration,
                 start,
             } => {
-                finite_vec(&format!("{p}.acceleration"), acceleration)?;
+                finite_vec(|| format!("{p}.acceleration"), acceleration)?;
                 if !start.is_finite() {
                     return Err(bad(format!("{p}.start"), "not finite"));
                 }
                 None
             }
             Load::NodeForce { node, force, curve } => {
-                c.node(format!("{p}.node"), *node)?;
-                finite_vec(&format!("{p}.force"), force)?;
+                c.node(|| format!("{p}.node"), *node)?;
+                finite_vec(|| format!("{p}.force"), force)?;
                 curve.as_ref()
             }
             Load::BodyForce {
@@ -484,9 +493,9 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 curve,
             } => {
                 c.body(format!("{p}.body"), *body)?;
-                finite_vec(&format!("{p}.force"), force)?;
+                finite_vec(|| format!("{p}.force"), force)?;
                 if let Some(pt) = point {
-                    finite_vec(&format!("{p}.point"), pt)?;
+                    finite_vec(|| format!("{p}.point"), pt)?;
                 }
                 curve.as_ref()
             }
@@ -496,7 +505,7 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
                 curve,
             } => {
                 c.body(format!("{p}.body"), *body)?;
-                finite_vec(&format!("{p}.moment"), moment)?;
+                finite_vec(|| format!("{p}.moment"), moment)?;
                 curve.as_ref()
             }
         };
@@ -507,10 +516,10 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
     }
     let o = &model.outputs;
     if let Some(dt) = o.interval {
-        positive("outputs.interval", dt)?;
+        positive(|| "outputs.interval".into(), dt)?;
     }
     for (k, &n) in o.nodes.iter().enumerate() {
-        c.node(format!("outputs.nodes[{k}]"), n)?;
+        c.node(|| format!("outputs.nodes[{k}]"), n)?;
     }
     for (k, &b) in o.bodies.iter().enumerate() {
         c.body(format!("outputs.bodies[{k}]"), b)?;
@@ -553,7 +562,7 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
         }
     }
     let ctl = &model.control;
-    non_negative("control.end_time", ctl.end_time)?;
+    non_negative(|| "control.end_time".into(), ctl.end_time)?;
     if !(ctl.safety_factor > 0.0 && ctl.safety_factor <= 1.0) {
         return Err(bad(
             "control.safety_factor",
@@ -566,11 +575,11 @@ pub fn validate(model: &Model) -> Result<(), DeckError> {
         ("mass_scaling_dt", ctl.mass_scaling_dt),
     ] {
         if let Some(v) = v {
-            positive(&format!("control.{name}"), v)?;
+            positive(|| format!("control.{name}"), v)?;
         }
     }
     if let Some(t) = ctl.energy_error_threshold {
-        positive("control.energy_error_threshold", t)?;
+        positive(|| "control.energy_error_threshold".into(), t)?;
     }
     Ok(())
 }
@@ -593,9 +602,9 @@ fn beam(
             "both ends are on the same body",
         ));
     }
-    finite_vec(&format!("{p}.ends[0]"), &ends[0])?;
-    finite_vec(&format!("{p}.ends[1]"), &ends[1])?;
-    finite_vec(&format!("{p}.up"), up)?;
+    finite_vec(|| format!("{p}.ends[0]"), &ends[0])?;
+    finite_vec(|| format!("{p}.ends[1]"), &ends[1])?;
+    finite_vec(|| format!("{p}.up"), up)?;
     let s = format!("{p}.section");
     match section {
         BeamSectionDef::Tube {
@@ -605,15 +614,15 @@ fn beam(
             poisson,
         } => {
             let s = format!("{s}.tube");
-            positive(&format!("{s}.outer_diameter"), *outer_diameter)?;
-            positive(&format!("{s}.wall"), *wall)?;
+            positive(|| format!("{s}.outer_diameter"), *outer_diameter)?;
+            positive(|| format!("{s}.wall"), *wall)?;
             if *wall > 0.5 * outer_diameter {
                 return Err(bad(
                     format!("{s}.wall"),
                     format!("{wall} is thicker than the radius {}", 0.5 * outer_diameter),
                 ));
             }
-            positive(&format!("{s}.young"), *young)?;
+            positive(|| format!("{s}.young"), *young)?;
             if !(poisson.is_finite() && *poisson > -1.0 && *poisson <= 0.5) {
                 return Err(bad(
                     format!("{s}.poisson"),
@@ -629,12 +638,12 @@ fn beam(
             torsion,
         } => {
             let s = format!("{s}.explicit");
-            positive(&format!("{s}.young"), *young)?;
-            positive(&format!("{s}.shear_modulus"), *shear_modulus)?;
-            positive(&format!("{s}.area"), *area)?;
-            positive(&format!("{s}.second_moments[0]"), second_moments[0])?;
-            positive(&format!("{s}.second_moments[1]"), second_moments[1])?;
-            positive(&format!("{s}.torsion"), *torsion)?;
+            positive(|| format!("{s}.young"), *young)?;
+            positive(|| format!("{s}.shear_modulus"), *shear_modulus)?;
+            positive(|| format!("{s}.area"), *area)?;
+            positive(|| format!("{s}.second_moments[0]"), second_moments[0])?;
+            positive(|| format!("{s}.second_moments[1]"), second_moments[1])?;
+            positive(|| format!("{s}.torsion"), *torsion)?;
         }
     }
     let length = (ends[1] - ends[0]).norm();
@@ -660,8 +669,8 @@ fn beam(
 }
 
 fn two_nodes(c: &Checker, p: &str, nodes: &[usize; 2]) -> Result<(), DeckError> {
-    c.node(format!("{p}.nodes[0]"), nodes[0])?;
-    c.node(format!("{p}.nodes[1]"), nodes[1])?;
+    c.node(|| format!("{p}.nodes[0]"), nodes[0])?;
+    c.node(|| format!("{p}.nodes[1]"), nodes[1])?;
     if nodes[0] == nodes[1] {
         return Err(bad(format!("{p}.nodes[1]"), "both ends are the same node"));
     }

@@ -745,10 +745,12 @@ fn summarize(
     m.insert("fe_steps".into(), json!(tr.fe_steps));
     m.insert("steps".into(), json!(tr.fe_steps));
     m.insert("fe_dt_max_s".into(), json!(opts.fe_dt));
-    m.insert("wall_time_s".into(), round(tr.wall_time_s, 4));
-    m.insert("fe_time_s".into(), round(tr.fe_time_s, 4));
-    m.insert("controller_time_s".into(), round(tr.controller_time_s, 4));
-    m.insert("output_time_s".into(), round(tr.output_time_s, 4));
+    // To the microsecond: a run of the rigid arm in reduced coordinates takes
+    // about 2 ms, which 0.1 ms would resolve to ±2 %.
+    m.insert("wall_time_s".into(), round(tr.wall_time_s, 6));
+    m.insert("fe_time_s".into(), round(tr.fe_time_s, 6));
+    m.insert("controller_time_s".into(), round(tr.controller_time_s, 6));
+    m.insert("output_time_s".into(), round(tr.output_time_s, 6));
     if let Some(p) = &tr.fe_profile {
         m.insert(
             "fe_profile".into(),

@@ -359,19 +359,13 @@ impl MuscleParts {
         m: &MuscleMaterial,
         c: &LawConstants,
     ) -> MuscleState {
-        let force = self.force(activation, geom, m);
+        let (force, damping_force) = self.forces(activation, geom, m);
         let stiffness = (geom.pcsa
             * (activation * m.sigma_max * self.f_v * self.f_l_slope + self.sigma_pe_slope))
             .abs();
         let damping_coefficient = geom.pcsa
             * (activation * m.sigma_max * self.f_l * c.fv_max_slope_per_v_max
                 + c.damping_per_length);
-        // A clamped (slack) muscle carries no damping either.
-        let damping_force = if force > 0.0 {
-            self.sigma_d * geom.pcsa
-        } else {
-            0.0
-        };
         MuscleState {
             force,
             damping_force,
@@ -390,6 +384,22 @@ impl MuscleParts {
         } else {
             0.0
         }
+    }
+
+    /// The force and its parallel-damping share at `activation` (a clamped, slack
+    /// muscle carries no damping either; what
+    /// [`Self::state`] gives as `force` and `damping_force`, without the tangents).
+    #[inline]
+    pub fn forces(&self, activation: f64, geom: &MuscleGeometry, m: &MuscleMaterial) -> (f64, f64) {
+        let force = self.force(activation, geom, m);
+        (
+            force,
+            if force > 0.0 {
+                self.sigma_d * geom.pcsa
+            } else {
+                0.0
+            },
+        )
     }
 }
 

@@ -79,6 +79,8 @@ pub struct ReducedSimulation {
     control: Control,
     loads: Vec<Load>,
     muscle_groups: Vec<String>,
+    /// The muscles of each of `muscle_groups`.
+    group_members: Vec<Vec<usize>>,
     theta0: f64,
     body: TurningBody,
     joint: ReducedJoint,
@@ -281,6 +283,13 @@ impl ReducedSimulation {
                 ..model.control.clone()
             },
             loads: model.loads.clone(),
+            group_members: (0..muscle_groups.len())
+                .map(|g| {
+                    (0..muscles.len())
+                        .filter(|&m| muscles[m].group == g)
+                        .collect()
+                })
+                .collect(),
             muscle_groups,
             theta0: joint.initial_angle,
             body,
@@ -350,6 +359,23 @@ impl ReducedSimulation {
     /// Axial force [N] of a muscle or discrete element at the current state.
     pub fn element_force(&mut self, element: usize) -> Result<f64, SimError> {
         self.ensure_evaluated()?;
+        self.evaluated_force(element)
+    }
+    /// [`Self::element_force`] of every `elements[i]`, given to `each(i, force)`,
+    /// the state evaluated once.
+    pub fn each_element_force(
+        &mut self,
+        elements: &[usize],
+        each: &mut dyn FnMut(usize, f64),
+    ) -> Result<(), SimError> {
+        self.ensure_evaluated()?;
+        for (i, &e) in elements.iter().enumerate() {
+            each(i, self.evaluated_force(e)?);
+        }
+        Ok(())
+    }
+
+    fn evaluated_force(&self, element: usize) -> Result<f64, SimError> {
         match self.slots.get(element) {
             Some(ElementSlot::Muscle(m)) => {
                 let m = &self.muscles[*m];
@@ -362,6 +388,7 @@ impl ReducedSimulation {
             }),
         }
     }
+
     /// Position [m] of a free point mass (by model node index).
     pub fn free_position(&self, node: usize) -> Option<V3> {
         let i = self.free.node.iter().position(|&k| k == node)?;
@@ -404,13 +431,11 @@ impl ReducedSimulation {
                 format!("\"{material}\" is not a muscle material of the model"),
             ));
         };
-        let mut count = 0;
-        for m in self.muscles.iter_mut().filter(|m| m.group == group) {
-            m.activation = activation;
-            count += 1;
+        for &m in &self.group_members[group] {
+            self.muscles[m].activation = activation;
         }
         self.assembled = false;
-        Ok(count)
+        Ok(self.group_members[group].len())
     }
 
     /// Steps until exactly t = `to`, with equal stable steps.

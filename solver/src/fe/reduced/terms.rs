@@ -45,13 +45,17 @@ pub(crate) struct TurningPoint {
 }
 
 /// The points of the muscles' rigid paths: the turning ones first, placed at every
-/// evaluation in one loop; then the fixed ones, placed once.
+/// evaluation; then the fixed ones, placed once. Component by component (one array
+/// per coordinate), so that placing them is a loop the compiler vectorises.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct RigidPoints {
-    turning: Vec<TurningPoint>,
-    /// Position and ∂x/∂θ of every point.
-    x: Vec<V3>,
-    dx: Vec<V3>,
+    /// The turning points' foot, radial and tangent, per coordinate.
+    foot: [Vec<f64>; 3],
+    radial: [Vec<f64>; 3],
+    tangent: [Vec<f64>; 3],
+    /// Position and ∂x/∂θ of every point, per coordinate.
+    x: [Vec<f64>; 3],
+    dx: [Vec<f64>; 3],
 }
 
 impl RigidPoints {
@@ -60,14 +64,18 @@ impl RigidPoints {
     pub(crate) fn new(paths: &[&[Anchor]]) -> (RigidPoints, Vec<Vec<usize>>) {
         let mut points = RigidPoints::default();
         let all = || paths.iter().flat_map(|p| p.iter());
-        points.turning = all()
-            .filter_map(|a| match a {
-                Anchor::Turning(p) => Some(*p),
-                _ => None,
-            })
-            .collect();
-        points.x = points.turning.iter().map(|p| p.foot + p.radial).collect();
-        points.dx = points.turning.iter().map(|p| p.tangent).collect();
+        for p in all().filter_map(|a| match a {
+            Anchor::Turning(p) => Some(*p),
+            _ => None,
+        }) {
+            for i in 0..3 {
+                points.foot[i].push(p.foot[i]);
+                points.radial[i].push(p.radial[i]);
+                points.tangent[i].push(p.tangent[i]);
+                points.x[i].push(p.foot[i] + p.radial[i]);
+                points.dx[i].push(p.tangent[i]);
+            }
+        }
         let (mut next_turning, mut indices) = (0, Vec::new());
         for path in paths {
             let mut idx = Vec::new();
@@ -78,9 +86,11 @@ impl RigidPoints {
                         next_turning += 1;
                     }
                     Anchor::Fixed(x) => {
-                        idx.push(points.x.len());
-                        points.x.push(*x);
-                        points.dx.push(V3::zeros());
+                        idx.push(points.x[0].len());
+                        for i in 0..3 {
+                            points.x[i].push(x[i]);
+                            points.dx[i].push(0.0);
+                        }
                     }
                     Anchor::Free(_) => unreachable!("a rigid path has no free mass"),
                 }
@@ -90,14 +100,31 @@ impl RigidPoints {
         (points, indices)
     }
 
-    /// Places the turning points at (cos φ, sin φ).
+    /// Places the turning points at (cos φ, sin φ): x = b + c r + s t and
+    /// ∂x/∂θ = c t − s r (`TurningPoint::at`), coordinate by coordinate.
     #[inline]
     fn place(&mut self, c: f64, s: f64) {
-        for (k, p) in self.turning.iter().enumerate() {
-            let (x, dx) = p.at(c, s);
-            self.x[k] = x;
-            self.dx[k] = dx;
+        let n = self.foot[0].len();
+        for i in 0..3 {
+            let (foot, radial, tangent) = (
+                &self.foot[i][..n],
+                &self.radial[i][..n],
+                &self.tangent[i][..n],
+            );
+            let (x, dx) = (&mut self.x[i][..n], &mut self.dx[i][..n]);
+            for k in 0..n {
+                x[k] = foot[k] + radial[k] * c + tangent[k] * s;
+                dx[k] = tangent[k] * c - radial[k] * s;
+            }
         }
+    }
+
+    #[inline]
+    fn point(&self, k: usize) -> (V3, V3) {
+        (
+            V3::new(self.x[0][k], self.x[1][k], self.x[2][k]),
+            V3::new(self.dx[0][k], self.dx[1][k], self.dx[2][k]),
+        )
     }
 }
 
@@ -292,10 +319,10 @@ fn coincide(time: f64, element: usize) -> SimError {
 /// path on one coordinate does not need; None if two consecutive points coincide.
 #[inline]
 fn rigid_polyline(path: &[usize], points: &RigidPoints) -> Option<(f64, f64)> {
-    let (mut x0, mut dx0) = (points.x[path[0]], points.dx[path[0]]);
+    let (mut x0, mut dx0) = points.point(path[0]);
     let (mut length, mut dl) = (0.0, 0.0);
     for &k in &path[1..] {
-        let (x1, dx1) = (points.x[k], points.dx[k]);
+        let (x1, dx1) = points.point(k);
         let d = x1 - x0;
         let len = d.norm();
         if len.is_nan() || len <= 0.0 {
@@ -502,15 +529,15 @@ pub(crate) fn assemble_before(muscles: &[ReducedMuscle], passive: &Passive, out:
     out.moment = passive.moment;
     out.free.clone_from(&passive.free);
     for m in muscles {
-        let state = m
+        let (force, damping_force) = m
             .parts
-            .state(m.activation_before, &m.geometry, &m.material, &m.constants);
-        let elastic = state.force - state.damping_force;
+            .forces(m.activation_before, &m.geometry, &m.material);
+        let elastic = force - damping_force;
         out.moment[internal] -= elastic * m.dl_dtheta;
-        out.moment[damping] -= state.damping_force * m.dl_dtheta;
+        out.moment[damping] -= damping_force * m.dl_dtheta;
         for (i, g) in &m.free_gradients {
             out.free[*i][internal] -= g * elastic;
-            out.free[*i][damping] -= g * state.damping_force;
+            out.free[*i][damping] -= g * damping_force;
         }
     }
 }
