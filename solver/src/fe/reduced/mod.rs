@@ -4,31 +4,35 @@
 //! bodies, with muscles, springs and free point masses (the arm on its hinge, the
 //! volunteer rig's handle).
 //!
-//! The state is the joint angle θ and the free masses' positions; the integrator is
-//! the engine's central difference (velocities at half steps, the energy account
-//! of `energy.rs`), and every force term is the engine's own law (`terms.rs`).
-//! Three differences, each because this integrator's steps are as long as the
-//! communication step. The viscous terms (muscle force–velocity and damping, the
-//! joint's damper) see the velocity at t_n extrapolated from the last two half
-//! steps, v_{n−½} + ½Δt_{n−½} a_{n−1}, not v_{n−½} itself. With the engine's
-//! lagged rate the scheme is first order in the damping, which at the 1 ms steps
-//! this integrator takes is an error of 0.25° on simulation 26 (measured); the
-//! extrapolation makes it second order. And when the activations change at t_n
-//! (the controller's new output at a communication point), the velocity update
-//! across t_n takes the forces with the old activations for the half step before
-//! it and with the new ones for the half step after: a kick with the new ones
-//! alone would apply them half a step early at every communication point, an
-//! error of first order in the step (0.023° on simulation 32 at 1 ms, measured).
-//! And the energy account's kinetic energy is taken at the kick–drift–kick
-//! whole-step velocity, with the scheme's exact residual as its jump term
-//! ([`ReducedSimulation::step_within`]): the engine's interpolated whole-step
-//! velocity accrues a drift at every change of activation (second order in the
-//! change, 5 % over 780 s of an activation sawtooth, measured). What goes is the penalty constraint:
-//! the body turns about the axis exactly, so the step is set by the physical terms
-//! (muscles, joint spring, rig spring) and no longer by the joint's penalty
-//! springs. The step is the stable step of the coupled system × the model's
-//! `control.safety_factor`, shortened to land on the requested time; `control.dt_max`
-//! does not apply (it is the FE model's cap), `control.dt_override` does.
+//! The state is the joint angle θ and the free masses' positions. Every force term
+//! is the engine's own law (`terms.rs`). What goes is the penalty constraint: the
+//! body turns about the axis exactly, so the step is set by the physical terms
+//! (muscles, joint spring, rig spring), no longer by the joint's penalty springs.
+//! The step is the stable step of the coupled system × the model's
+//! `control.safety_factor`, shortened to land on the requested time;
+//! `control.dt_max` does not apply (it is the FE model's cap), `control.dt_override`
+//! does.
+//!
+//! The integrator is the engine's central difference, with three changes, each
+//! needed because its steps are as long as the communication step (1 ms):
+//!
+//! 1. The viscous terms (muscle force–velocity and damping, the joint's damper)
+//!    see the velocity at t_n extrapolated from the last two half steps,
+//!    v_{n−½} + ½Δt_{n−½} a_{n−1}, not v_{n−½}. With the engine's lagged rate the
+//!    scheme is first order in the damping: 0.25° on simulation 26 at 1 ms
+//!    (measured).
+//! 2. When the activations change at t_n (the controller's new output at a
+//!    communication point), the velocity update across t_n takes the forces with
+//!    the old activations for the half step before it and with the new ones for
+//!    the half step after (kick–drift–kick). A kick with the new ones alone
+//!    applies them half a step early at every communication point: first order,
+//!    0.023° on simulation 32 at 1 ms (measured).
+//! 3. The energy account (`energy.rs`) takes the kinetic energy at the
+//!    kick–drift–kick whole-step velocity, with the scheme's exact residual as its
+//!    jump term ([`ReducedSimulation::step_within`]), so its drift is round-off.
+//!    The engine's interpolated whole-step velocity accrues a drift at every change
+//!    of activation: second order in the change, yet 5 % over 780 s of an
+//!    activation sawtooth (measured).
 //!
 //! What it refuses, naming the part: contacts, solids and beams (deformable parts),
 //! more or other joints, a second moving body, loads on the turning body other
