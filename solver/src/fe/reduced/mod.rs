@@ -246,7 +246,6 @@ impl ReducedSimulation {
                     dl_dtheta: 0.0,
                     inverse_mass: 0.0,
                     free_gradients: Vec::new(),
-                    state: m.state,
                 })
             })
             .collect::<Result<Vec<ReducedMuscle>, SimError>>()?;
@@ -491,7 +490,7 @@ impl ReducedSimulation {
     fn ensure_forces(&mut self) -> Result<(), SimError> {
         self.ensure_evaluated()?;
         if !self.assembled {
-            terms::assemble(&mut self.muscles, &self.passive, &mut self.eval);
+            terms::assemble(&self.muscles, &self.passive, &mut self.eval);
             self.assembled = true;
         }
         Ok(())

@@ -13,8 +13,7 @@
 use nalgebra::Vector3;
 
 use crate::fe::elements::muscle::{
-    muscle_parts, polyline, LawConstants, MuscleGeometry, MuscleMaterial, MuscleParts, MuscleState,
-    PathPoint,
+    muscle_parts, polyline, LawConstants, MuscleGeometry, MuscleMaterial, MuscleParts, PathPoint,
 };
 use crate::fe::elements::spring::Discrete;
 use crate::fe::energy::{Category, CATEGORIES};
@@ -181,13 +180,11 @@ pub(crate) struct ReducedMuscle {
     /// The activation over the last step taken.
     pub activation_before: f64,
     /// At the last evaluation: the law's activation-free parts, ∂l/∂θ, the
-    /// generalised inverse mass and ∂l/∂x of the free masses on the path; and the
-    /// response at `activation`.
+    /// generalised inverse mass and ∂l/∂x of the free masses on the path.
     pub parts: MuscleParts,
     pub dl_dtheta: f64,
     pub inverse_mass: f64,
     pub free_gradients: Vec<(usize, V3)>,
-    pub state: MuscleState,
 }
 
 /// A discrete spring / damper in joint coordinates.
@@ -493,29 +490,20 @@ pub(crate) fn evaluate(
 /// The stable step bounds the coupled system: all terms act on the same few
 /// coordinates, so their k·w and c·w are summed (the trace of M⁻¹K bounds its
 /// largest eigenvalue) before the damped-oscillator formula of `joints.rs`.
-pub(crate) fn assemble(muscles: &mut [ReducedMuscle], passive: &Passive, out: &mut Evaluation) {
-    let (internal, damping) = (Category::Internal as usize, Category::Damping as usize);
+pub(crate) fn assemble(muscles: &[ReducedMuscle], passive: &Passive, out: &mut Evaluation) {
     out.moment = passive.moment;
     out.free.clone_from(&passive.free);
     let (mut kw, mut cw, mut largest) = (passive.kw, passive.cw, passive.largest);
-    for m in muscles.iter_mut() {
+    for m in muscles {
         let state = m
             .parts
             .state(m.activation, &m.geometry, &m.material, &m.constants);
-        // Tension F shortens the path: −F ∂l/∂q on every coordinate q.
-        let elastic = state.force - state.damping_force;
-        out.moment[internal] -= elastic * m.dl_dtheta;
-        out.moment[damping] -= state.damping_force * m.dl_dtheta;
-        for (i, g) in &m.free_gradients {
-            out.free[*i][internal] -= g * elastic;
-            out.free[*i][damping] -= g * state.damping_force;
-        }
+        add_muscle_force(out, m, state.force, state.damping_force);
         kw += state.stiffness * m.inverse_mass;
         cw += state.damping_coefficient * m.inverse_mass;
         if state.stiffness * m.inverse_mass > largest.0 {
             largest = (state.stiffness * m.inverse_mass, "a muscle");
         }
-        m.state = state;
     }
     out.stable_dt = oscillator_dt(kw, cw, 1.0);
     out.limiting = largest.1;
@@ -525,19 +513,25 @@ pub(crate) fn assemble(muscles: &mut [ReducedMuscle], passive: &Passive, out: &m
 /// activations of the step before (`activation_before`): forces only, no stable
 /// step, the muscles' states untouched.
 pub(crate) fn assemble_before(muscles: &[ReducedMuscle], passive: &Passive, out: &mut Evaluation) {
-    let (internal, damping) = (Category::Internal as usize, Category::Damping as usize);
     out.moment = passive.moment;
     out.free.clone_from(&passive.free);
     for m in muscles {
         let (force, damping_force) = m
             .parts
             .forces(m.activation_before, &m.geometry, &m.material);
-        let elastic = force - damping_force;
-        out.moment[internal] -= elastic * m.dl_dtheta;
-        out.moment[damping] -= damping_force * m.dl_dtheta;
-        for (i, g) in &m.free_gradients {
-            out.free[*i][internal] -= g * elastic;
-            out.free[*i][damping] -= g * damping_force;
-        }
+        add_muscle_force(out, m, force, damping_force);
+    }
+}
+
+/// Adds a muscle's tension `force` (of which `damping_force` viscous) to the
+/// generalised forces: it shortens the path, −F ∂l/∂q on every coordinate q.
+fn add_muscle_force(out: &mut Evaluation, m: &ReducedMuscle, force: f64, damping_force: f64) {
+    let (internal, damping) = (Category::Internal as usize, Category::Damping as usize);
+    let elastic = force - damping_force;
+    out.moment[internal] -= elastic * m.dl_dtheta;
+    out.moment[damping] -= damping_force * m.dl_dtheta;
+    for (i, g) in &m.free_gradients {
+        out.free[*i][internal] -= g * elastic;
+        out.free[*i][damping] -= g * damping_force;
     }
 }
