@@ -8,7 +8,10 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::Vector3;
-use solver::fe::elements::muscle::{muscle_force, MuscleGeometry, MuscleMaterial};
+use solver::fe::elements::muscle::batch::PartsBatch;
+use solver::fe::elements::muscle::{
+    muscle_force, muscle_parts, LawConstants, MuscleGeometry, MuscleMaterial,
+};
 use solver::fe::model::{Control, Element, Material, Model, Motion, Node, RigidBody, ViaPoint};
 use solver::fe::Simulation;
 
@@ -76,6 +79,46 @@ fn bench(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     group.bench_function("law", |b| {
         b.iter(|| muscle_force(black_box(0.3), black_box(0.121), black_box(0.01), &g, &m));
+    });
+    // The arm's twelve muscles' activation-free parts at one state: one muscle at a
+    // time with the C library's exp, and four at a time (`PartsBatch`).
+    let twelve: Vec<LawConstants> = (0..12)
+        .map(|i| {
+            let g = MuscleGeometry {
+                l_opt: 0.08 + 0.01 * i as f64,
+                ..g
+            };
+            LawConstants::new(&g, &m)
+        })
+        .collect();
+    let state = |k: usize| (0.09 + 0.011 * k as f64, 0.02 * (k as f64 - 6.0));
+    group.throughput(Throughput::Elements(twelve.len() as u64));
+    group.bench_function("parts_12_one_at_a_time", |b| {
+        b.iter(|| {
+            let mut sum = 0.0;
+            for (k, c) in twelve.iter().enumerate() {
+                let (l, v) = state(k);
+                let p = muscle_parts(black_box(l), black_box(v), c);
+                sum += p.f_l + p.f_v + p.sigma_pe;
+            }
+            sum
+        });
+    });
+    let mut batch = PartsBatch::new(&twelve);
+    group.bench_function("parts_12_batch", |b| {
+        b.iter(|| {
+            for k in 0..twelve.len() {
+                let (l, v) = state(k);
+                batch.set_state(k, black_box(l), black_box(v));
+            }
+            batch.evaluate();
+            let mut sum = 0.0;
+            for k in 0..twelve.len() {
+                let p = batch.parts(k);
+                sum += p.f_l + p.f_v + p.sigma_pe;
+            }
+            sum
+        });
     });
     let count = 1000;
     let mut sim = Simulation::new(&muscle_model(count)).expect("bench model builds");

@@ -9,6 +9,9 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+pub mod batch;
+mod exp;
+
 /// Group parameters of a muscle material (docs/model.md §3, Table 2 `muscle_material`), SI units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -79,17 +82,45 @@ impl MuscleMaterial {
 // The laws below are written once, on the reciprocals and quotients of their
 // constants ([`LawConstants`]): an integrator computes those once per muscle and
 // evaluates the laws with multiplications; the one-off functions compute them per
-// call.
+// call. The two laws with an exponential take it as a type parameter: the C
+// library's for one muscle at a time, `exp.rs`'s for many muscles in vector
+// registers (`batch.rs`).
+
+/// The exponential a law evaluates with.
+pub(crate) trait Exponential {
+    fn exp(x: f64) -> f64;
+}
+
+/// The C library's `exp` (correctly rounded in practice; a call).
+pub(crate) struct LibmExp;
+
+impl Exponential for LibmExp {
+    #[inline(always)]
+    fn exp(x: f64) -> f64 {
+        x.exp()
+    }
+}
+
+/// [`exp::exp`]: plain arithmetic the compiler vectorises, within 2 ulp of the C
+/// library's.
+pub(crate) struct LaneExp;
+
+impl Exponential for LaneExp {
+    #[inline(always)]
+    fn exp(x: f64) -> f64 {
+        exp::exp(x)
+    }
+}
 
 /// Force–length relation of the contractile element (docs/model.md §3):
 /// f_L = exp(−((l/l_opt − 1)/C_sh)²).
 pub fn force_length(l: f64, l_opt: f64, c_sh: f64) -> f64 {
-    force_length_with_slope(l, &LengthConstants::new(l_opt, c_sh)).0
+    force_length_with_slope::<LibmExp>(l, &LengthConstants::new(l_opt, c_sh)).0
 }
 
 /// d f_L / d l.
 pub fn force_length_slope(l: f64, l_opt: f64, c_sh: f64) -> f64 {
-    force_length_with_slope(l, &LengthConstants::new(l_opt, c_sh)).1
+    force_length_with_slope::<LibmExp>(l, &LengthConstants::new(l_opt, c_sh)).1
 }
 
 /// 1/l_opt, 1/C_sh and −2/(C_sh l_opt).
@@ -111,10 +142,10 @@ impl LengthConstants {
 }
 
 /// (f_L, d f_L / d l) with one exponential.
-#[inline]
-fn force_length_with_slope(l: f64, c: &LengthConstants) -> (f64, f64) {
+#[inline(always)]
+fn force_length_with_slope<E: Exponential>(l: f64, c: &LengthConstants) -> (f64, f64) {
     let s = (l * c.inv_l_opt - 1.0) * c.inv_c_sh;
-    let e = (-s * s).exp();
+    let e = E::exp(-s * s);
     (e, c.slope_scale * s * e)
 }
 
@@ -188,12 +219,12 @@ pub fn force_velocity_max_slope(m: &MuscleMaterial) -> f64 {
 /// σ_pe = σ_max/(exp(C_pe) − 1)·(exp((C_pe/PE_max)(l/l_opt − 1)) − 1) for l > l_opt,
 /// and 0 for l ≤ l_opt (the passive element does not push).
 pub fn parallel_elastic(l: f64, l_opt: f64, m: &MuscleMaterial) -> f64 {
-    parallel_elastic_with_slope(l, &ElasticConstants::new(l_opt, m)).0
+    parallel_elastic_with_slope::<LibmExp>(l, &ElasticConstants::new(l_opt, m)).0
 }
 
 /// d σ_pe / d l.
 pub fn parallel_elastic_slope(l: f64, l_opt: f64, m: &MuscleMaterial) -> f64 {
-    parallel_elastic_with_slope(l, &ElasticConstants::new(l_opt, m)).1
+    parallel_elastic_with_slope::<LibmExp>(l, &ElasticConstants::new(l_opt, m)).1
 }
 
 /// 1/l_opt, σ_max/(exp(C_pe) − 1), C_pe/PE_max and C_pe/(PE_max l_opt).
@@ -217,13 +248,13 @@ impl ElasticConstants {
 }
 
 /// (σ_pe, d σ_pe / d l), the exponential evaluated once.
-#[inline]
-fn parallel_elastic_with_slope(l: f64, c: &ElasticConstants) -> (f64, f64) {
+#[inline(always)]
+fn parallel_elastic_with_slope<E: Exponential>(l: f64, c: &ElasticConstants) -> (f64, f64) {
     let strain = l * c.inv_l_opt - 1.0;
     if strain <= 0.0 {
         (0.0, 0.0)
     } else {
-        let e = (c.rate * strain).exp();
+        let e = E::exp(c.rate * strain);
         (c.scale * (e - 1.0), c.scale * c.slope_rate * e)
     }
 }
@@ -337,8 +368,14 @@ pub struct MuscleParts {
 /// The activation-free parts of the law at length `l` and lengthening velocity.
 #[inline]
 pub fn muscle_parts(l: f64, velocity: f64, c: &LawConstants) -> MuscleParts {
-    let (f_l, f_l_slope) = force_length_with_slope(l, &c.length);
-    let (sigma_pe, sigma_pe_slope) = parallel_elastic_with_slope(l, &c.elastic);
+    muscle_parts_with::<LibmExp>(l, velocity, c)
+}
+
+/// [`muscle_parts`] with the exponential `E`.
+#[inline(always)]
+fn muscle_parts_with<E: Exponential>(l: f64, velocity: f64, c: &LawConstants) -> MuscleParts {
+    let (f_l, f_l_slope) = force_length_with_slope::<E>(l, &c.length);
+    let (sigma_pe, sigma_pe_slope) = parallel_elastic_with_slope::<E>(l, &c.elastic);
     MuscleParts {
         f_l,
         f_v: force_velocity_with(velocity * c.inv_v_max, &c.velocity),

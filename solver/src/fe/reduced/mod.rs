@@ -38,6 +38,7 @@
 //! more or other joints, a second moving body, loads on the turning body other
 //! than gravity and nodal forces. Those models need the FE engine.
 
+mod rigid_paths;
 mod terms;
 
 use nalgebra::Vector3;
@@ -51,9 +52,10 @@ use crate::fe::model::{Control, Joint, Load, Material, Model};
 use crate::fe::rigid::BodyMotion;
 use crate::fe::step::{check_energy, choose_dt, StableStep};
 
+use rigid_paths::RigidPaths;
 use terms::{
     Anchor, At, Evaluation, FreeMasses, Passive, ReducedDiscrete, ReducedJoint, ReducedMuscle,
-    RigidPoints, Scratch, Terms, TurningBody, TurningPoint,
+    Scratch, Terms, TurningBody, TurningPoint,
 };
 
 type V3 = Vector3<f64>;
@@ -89,7 +91,7 @@ pub struct ReducedSimulation {
     body: TurningBody,
     joint: ReducedJoint,
     muscles: Vec<ReducedMuscle>,
-    rigid_points: RigidPoints,
+    rigid_paths: RigidPaths,
     discretes: Vec<ReducedDiscrete>,
     node_anchor: Vec<Option<Anchor>>,
     slots: Vec<ElementSlot>,
@@ -249,15 +251,21 @@ impl ReducedSimulation {
                 })
             })
             .collect::<Result<Vec<ReducedMuscle>, SimError>>()?;
-        // The paths without a free mass on them go to the rigid points.
+        // The paths without a free mass on them are evaluated together.
         let rigid: Vec<usize> = (0..muscles.len())
             .filter(|&i| !muscles[i].path.iter().any(|a| matches!(a, Anchor::Free(_))))
             .collect();
-        let paths: Vec<&[Anchor]> = rigid.iter().map(|&i| muscles[i].path.as_slice()).collect();
-        let (rigid_points, indices) = RigidPoints::new(&paths);
+        let paths: Vec<_> = rigid
+            .iter()
+            .map(|&i| {
+                let m = &muscles[i];
+                (m.element, m.path.as_slice(), m.constants)
+            })
+            .collect();
+        let rigid_paths = RigidPaths::new(&paths);
         let mut muscles = muscles;
-        for (i, idx) in rigid.into_iter().zip(indices) {
-            muscles[i].rigid_path = Some(idx);
+        for (p, i) in rigid.into_iter().enumerate() {
+            muscles[i].rigid_path = Some(p);
         }
         let discretes = a
             .elements
@@ -301,7 +309,7 @@ impl ReducedSimulation {
                 damping: joint.damping,
             },
             muscles,
-            rigid_points,
+            rigid_paths,
             discretes,
             node_anchor,
             slots,
@@ -474,7 +482,7 @@ impl ReducedSimulation {
                 body: &self.body,
                 joint: &self.joint,
                 muscles: &mut self.muscles,
-                rigid_points: &mut self.rigid_points,
+                rigid_paths: &mut self.rigid_paths,
                 discretes: &mut self.discretes,
                 loads: &self.loads,
                 node_anchor: &self.node_anchor,

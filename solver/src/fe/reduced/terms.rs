@@ -22,6 +22,8 @@ use crate::fe::joints::{oscillator_dt, SpringLaw};
 use crate::fe::loads;
 use crate::fe::model::Load;
 
+use super::rigid_paths::RigidPaths;
+
 type V3 = Vector3<f64>;
 
 /// A point of the model in joint coordinates.
@@ -41,90 +43,6 @@ pub(crate) struct TurningPoint {
     pub foot: V3,
     pub radial: V3,
     pub tangent: V3,
-}
-
-/// The points of the muscles' rigid paths: the turning ones first, placed at every
-/// evaluation; then the fixed ones, placed once. Component by component (one array
-/// per coordinate), so that placing them is a loop the compiler vectorises.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct RigidPoints {
-    /// The turning points' foot, radial and tangent, per coordinate.
-    foot: [Vec<f64>; 3],
-    radial: [Vec<f64>; 3],
-    tangent: [Vec<f64>; 3],
-    /// Position and ∂x/∂θ of every point, per coordinate.
-    x: [Vec<f64>; 3],
-    dx: [Vec<f64>; 3],
-}
-
-impl RigidPoints {
-    /// The points of `paths` (no free mass on them); returns, per path, its
-    /// points' indices.
-    pub(crate) fn new(paths: &[&[Anchor]]) -> (RigidPoints, Vec<Vec<usize>>) {
-        let mut points = RigidPoints::default();
-        let all = || paths.iter().flat_map(|p| p.iter());
-        for p in all().filter_map(|a| match a {
-            Anchor::Turning(p) => Some(*p),
-            _ => None,
-        }) {
-            for i in 0..3 {
-                points.foot[i].push(p.foot[i]);
-                points.radial[i].push(p.radial[i]);
-                points.tangent[i].push(p.tangent[i]);
-                points.x[i].push(p.foot[i] + p.radial[i]);
-                points.dx[i].push(p.tangent[i]);
-            }
-        }
-        let (mut next_turning, mut indices) = (0, Vec::new());
-        for path in paths {
-            let mut idx = Vec::new();
-            for a in path.iter() {
-                match a {
-                    Anchor::Turning(_) => {
-                        idx.push(next_turning);
-                        next_turning += 1;
-                    }
-                    Anchor::Fixed(x) => {
-                        idx.push(points.x[0].len());
-                        for i in 0..3 {
-                            points.x[i].push(x[i]);
-                            points.dx[i].push(0.0);
-                        }
-                    }
-                    Anchor::Free(_) => unreachable!("a rigid path has no free mass"),
-                }
-            }
-            indices.push(idx);
-        }
-        (points, indices)
-    }
-
-    /// Places the turning points at (cos φ, sin φ): x = b + c r + s t and
-    /// ∂x/∂θ = c t − s r (`TurningPoint::at`), coordinate by coordinate.
-    #[inline]
-    fn place(&mut self, c: f64, s: f64) {
-        let n = self.foot[0].len();
-        for i in 0..3 {
-            let (foot, radial, tangent) = (
-                &self.foot[i][..n],
-                &self.radial[i][..n],
-                &self.tangent[i][..n],
-            );
-            let (x, dx) = (&mut self.x[i][..n], &mut self.dx[i][..n]);
-            for k in 0..n {
-                x[k] = foot[k] + radial[k] * c + tangent[k] * s;
-                dx[k] = tangent[k] * c - radial[k] * s;
-            }
-        }
-    }
-
-    #[inline]
-    fn point(&self, k: usize) -> (V3, V3) {
-        (
-            V3::new(self.x[0][k], self.x[1][k], self.x[2][k]),
-            V3::new(self.dx[0][k], self.dx[1][k], self.dx[2][k]),
-        )
-    }
 }
 
 impl TurningPoint {
@@ -170,9 +88,9 @@ pub(crate) struct ReducedMuscle {
     /// Index of its material among the model's muscle materials.
     pub group: usize,
     pub path: Vec<Anchor>,
-    /// The same path when no point of it is a free mass (the arm's muscles), as
-    /// indices into [`RigidPoints`]: l(θ) and ∂l/∂θ come from [`rigid_polyline`].
-    pub rigid_path: Option<Vec<usize>>,
+    /// When no point of its path is a free mass (the arm's muscles): its index
+    /// among the [`RigidPaths`], which evaluate its length, ∂l/∂θ and law parts.
+    pub rigid_path: Option<usize>,
     pub geometry: MuscleGeometry,
     pub material: MuscleMaterial,
     pub constants: LawConstants,
@@ -262,7 +180,7 @@ pub(crate) struct Terms<'a> {
     pub body: &'a TurningBody,
     pub joint: &'a ReducedJoint,
     pub muscles: &'a mut [ReducedMuscle],
-    pub rigid_points: &'a mut RigidPoints,
+    pub rigid_paths: &'a mut RigidPaths,
     pub discretes: &'a mut [ReducedDiscrete],
     pub loads: &'a [Load],
     /// Free masses' indices of the model's nodes (None: not a free mass), and the
@@ -308,28 +226,6 @@ fn coincide(time: f64, element: usize) -> SimError {
         element,
         reason: "two consecutive points of the muscle path coincide".into(),
     }
-}
-
-/// Length l(θ) and ∂l/∂θ of a path whose points move with θ alone (placed in
-/// `points`): Σ |x_{j+1} − x_j| and Σ e_j·(∂x_{j+1}/∂θ − ∂x_j/∂θ). The engine's
-/// `polyline` gives the same for any points, with per-point gradients that a
-/// path on one coordinate does not need; None if two consecutive points coincide.
-#[inline]
-fn rigid_polyline(path: &[usize], points: &RigidPoints) -> Option<(f64, f64)> {
-    let (mut x0, mut dx0) = points.point(path[0]);
-    let (mut length, mut dl) = (0.0, 0.0);
-    for &k in &path[1..] {
-        let (x1, dx1) = points.point(k);
-        let d = x1 - x0;
-        let len = d.norm();
-        if len.is_nan() || len <= 0.0 {
-            return None;
-        }
-        length += len;
-        dl += d.dot(&(dx1 - dx0)) / len;
-        (x0, dx0) = (x1, dx1);
-    }
-    Some((length, dl))
 }
 
 /// The generalised inverse mass of a gradient: (∂l/∂θ)²/I + Σ |∂l/∂x_i|²/m_i.
@@ -389,15 +285,15 @@ pub(crate) fn evaluate(
         gradients,
         turning,
     } = scratch;
-    terms.rigid_points.place(c, s);
-    let rigid = &*terms.rigid_points;
+    terms
+        .rigid_paths
+        .evaluate(c, s, at.rate)
+        .map_err(|element| coincide(at.time, element))?;
+    let rigid = &*terms.rigid_paths;
     for m in terms.muscles.iter_mut() {
-        if let Some(path) = &m.rigid_path {
-            let Some((length, dl_dtheta)) = rigid_polyline(path, rigid) else {
-                return Err(coincide(at.time, m.element));
-            };
-            // Every point moves with θ alone: V = θ̇ ∂l/∂θ.
-            m.parts = muscle_parts(length, at.rate * dl_dtheta, &m.constants);
+        if let Some(p) = m.rigid_path {
+            m.parts = rigid.parts(p);
+            let dl_dtheta = rigid.dl_dtheta(p);
             m.dl_dtheta = dl_dtheta;
             m.inverse_mass = dl_dtheta * dl_dtheta * body.inverse_inertia;
             continue;
