@@ -18,10 +18,15 @@ pub(crate) struct SolidBenchArgs {
     /// factors allow).
     #[arg(long, value_name = "N", requires = "solid")]
     elements: Option<usize>,
-    /// --solid: steps timed per thread count (default: about 2·10⁶ element cycles,
-    /// at least 10).
+    /// --solid: steps timed per thread count and round (default: about 2·10⁶
+    /// element cycles, at least 10).
     #[arg(long, value_name = "STEPS", requires = "solid")]
     steps: Option<usize>,
+    /// --solid: rounds, each timing STEPS on one thread and then STEPS on all; the
+    /// best round of each is reported (a shared machine's slow spells fall on both
+    /// alike).
+    #[arg(long, value_name = "R", default_value_t = 3, requires = "solid")]
+    rounds: usize,
 }
 
 /// Hexahedra beyond this would not fit a benchmark machine's memory (about 2 kB
@@ -39,28 +44,44 @@ pub(crate) fn cmd_bench_solid(args: &SolidBenchArgs) -> Result<(), String> {
     if steps == 0 {
         return Err("--steps 0: must be at least 1".into());
     }
+    if args.rounds == 0 {
+        return Err("--rounds 0: must be at least 1".into());
+    }
     let divisions = divisions_for(n);
     let model = cantilever(divisions);
     let threads = rayon::current_num_threads();
-    let one = timed_run(&model, steps, 1)?;
-    let all = timed_run(&model, steps, threads)?;
+    let mut one = Runner::new(&model, 1)?;
+    // The memory of one copy of the model, stepped: read before the second exists.
+    let peak_rss = peak_rss_mb();
+    let mut all = Runner::new(&model, threads)?;
+    let (mut best_one, mut best_all) = (f64::INFINITY, f64::INFINITY);
+    let mut speedups = Vec::with_capacity(args.rounds);
+    for _ in 0..args.rounds {
+        let (w1, wn) = (one.time(steps)?, all.time(steps)?);
+        best_one = best_one.min(w1);
+        best_all = best_all.min(wn);
+        speedups.push(round(w1 / wn, 3));
+    }
     let per_cycle = |wall: f64| wall / (steps * n) as f64 * 1e9;
     // The same steps on any number of threads must give the same bits
     // (docs/fe-engine.md: elements evaluated in parallel, summed in order).
-    let identical = one.positions == all.positions;
+    let identical = one.positions() == all.positions();
+    let dt = all.sim.last_dt();
     let line = json!({
         "elements": n,
         "divisions": divisions,
         "nodes": model.nodes.len(),
         "threads": threads,
         "steps": steps,
-        "dt_s": all.dt,
-        "ns_per_element_cycle_1_thread": round(per_cycle(one.wall), 1),
-        "ns_per_element_cycle_all_threads": round(per_cycle(all.wall), 1),
-        "speedup": round(one.wall / all.wall, 3),
-        "wall_s_per_simulated_s_all_threads": round(all.wall / (steps as f64 * all.dt), 1),
+        "rounds": args.rounds,
+        "dt_s": dt,
+        "ns_per_element_cycle_1_thread": round(per_cycle(best_one), 1),
+        "ns_per_element_cycle_all_threads": round(per_cycle(best_all), 1),
+        "speedup": round(best_one / best_all, 3),
+        "speedup_per_round": speedups,
+        "wall_s_per_simulated_s_all_threads": round(best_all / (steps as f64 * dt), 1),
         "identical_bits": identical,
-        "peak_rss_mb": peak_rss_mb().map(|m| round(m, 1)),
+        "peak_rss_mb": peak_rss.map(|m| round(m, 1)),
     });
     println!("{line}");
     if !identical {
@@ -69,45 +90,44 @@ pub(crate) fn cmd_bench_solid(args: &SolidBenchArgs) -> Result<(), String> {
     Ok(())
 }
 
-struct Timed {
-    wall: f64,
-    dt: f64,
-    positions: Vec<[u64; 3]>,
+/// One simulation of the block on its own pool of threads.
+struct Runner {
+    pool: rayon::ThreadPool,
+    sim: Simulation,
 }
 
-/// `steps` engine steps on a pool of `threads`, after two untimed ones (the first
-/// step sets up what later steps reuse).
-fn timed_run(
-    model: &solver::fe::model::Model,
-    steps: usize,
-    threads: usize,
-) -> Result<Timed, String> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| e.to_string())?;
-    pool.install(|| {
+impl Runner {
+    /// The model on a pool of `threads`, after two untimed steps (the first step
+    /// sets up what later steps reuse).
+    fn new(model: &solver::fe::model::Model, threads: usize) -> Result<Runner, String> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| e.to_string())?;
         let mut sim = Simulation::new(model).map_err(|e| e.to_string())?;
-        for _ in 0..2 {
-            sim.step().map_err(|e| e.to_string())?;
-        }
-        let start = Instant::now();
-        for _ in 0..steps {
-            sim.step().map_err(|e| e.to_string())?;
-        }
-        let wall = start.elapsed().as_secs_f64();
-        let positions = (0..model.nodes.len())
-            .map(|k| {
-                let x = sim.node_position(k).expect("a node of the model");
-                [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]
-            })
-            .collect();
-        Ok(Timed {
-            wall,
-            dt: sim.last_dt(),
-            positions,
+        pool.install(|| (0..2).try_for_each(|_| sim.step().map_err(|e| e.to_string())))?;
+        Ok(Runner { pool, sim })
+    }
+
+    /// The wall time [s] of the next `steps` steps.
+    fn time(&mut self, steps: usize) -> Result<f64, String> {
+        let sim = &mut self.sim;
+        self.pool.install(|| {
+            let start = Instant::now();
+            for _ in 0..steps {
+                sim.step().map_err(|e| e.to_string())?;
+            }
+            Ok(start.elapsed().as_secs_f64())
         })
-    })
+    }
+
+    /// Every node's position, bit for bit.
+    fn positions(&self) -> Vec<[u64; 3]> {
+        (0..)
+            .map_while(|k| self.sim.node_position(k))
+            .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+            .collect()
+    }
 }
 
 fn round(x: f64, digits: i32) -> f64 {
