@@ -2,9 +2,13 @@
 //!
 //! * `hex8_compute`: one `Hex8::compute` (distorted, deformed, moving element,
 //!   hourglass on) — element updates per second on one core.
+//! * `hex8_evaluate`: the kernel as the engine calls it (`Hex8::evaluate`, nodes as
+//!   rows of eight), and `hex8_compute_batch4`: four elements at once by the batch
+//!   kernel (`Hex8::evaluate4`), the time of four element evaluations.
 //! * `element_loop_10k`: the solid part of one explicit step over a 10 000-element
 //!   block (25 × 20 × 20) without the engine: gather, compute, scatter, then the
-//!   lumped-mass central-difference update of all nodes.
+//!   lumped-mass central-difference update of all nodes. `element_loop_10k_batch4`:
+//!   the same with the batch kernel, four elements per call.
 //! * `engine_step_10k`: `Simulation::step` of the same block built as a model
 //!   (fixed face, constant tip load), everything the engine does per step.
 //!
@@ -19,8 +23,11 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::{Matrix3, Vector3};
-use solver::fe::elements::hex8::{Hex8, HourglassControl, NATURAL_COORDINATES};
-use solver::fe::materials::{NeoHookean, OgdenProny, OgdenPronyStep};
+use solver::fe::elements::hex8::{
+    interleave, to_nodal, Hex8, Hex8Forces, Hex8Scalars, HourglassControl, Nodes4, LANES,
+    NATURAL_COORDINATES,
+};
+use solver::fe::materials::{NeoHookean, NeoHookeanLaw, OgdenProny, OgdenPronyStep};
 use solver::fe::Simulation;
 use solver::fe::{cantilever, mesh};
 use std::time::Duration;
@@ -82,6 +89,57 @@ fn single_element(c: &mut Criterion) {
             .expect("valid")
         })
     });
+    // The kernel as the engine calls it (`Hex8::evaluate`: rows of eight nodes in,
+    // forces written in place), one element, and four elements at once by the
+    // batch kernel (`Hex8::evaluate4`; throughput in elements: divide the time by 4
+    // for one element). Four slightly different copies of the element above.
+    let law = NeoHookeanLaw::from(&mat);
+    let (xn, vn) = (to_nodal(&x), to_nodal(&v));
+    let mut forces = Hex8Forces::default();
+    group.bench_function("hex8_evaluate", |b| {
+        b.iter(|| {
+            hex.evaluate(
+                black_box(&xn),
+                black_box(&vn),
+                &mut black_box(law),
+                black_box(&hg),
+                &mut forces,
+            )
+            .expect("valid")
+        })
+    });
+    let xs: [_; LANES] = std::array::from_fn(|e| {
+        let s = 1.0 + 1e-3 * e as f64;
+        to_nodal(&x.map(|p| p * s))
+    });
+    let vs: [_; LANES] = std::array::from_fn(|e| to_nodal(&v.map(|p| p * (1.0 - 0.1 * e as f64))));
+    let (x4, v4) = (
+        interleave([&xs[0], &xs[1], &xs[2], &xs[3]]),
+        interleave([&vs[0], &vs[1], &vs[2], &vs[3]]),
+    );
+    let mut laws = [law; LANES];
+    let mut batch = [Hex8Forces::default(); LANES];
+    let mut out = [Hex8Scalars::default(); LANES];
+    group.throughput(Throughput::Elements(LANES as u64));
+    group.bench_function("hex8_compute_batch4", |b| {
+        b.iter(|| {
+            let [l0, l1, l2, l3] = &mut laws;
+            let [f0, f1, f2, f3] = &mut batch;
+            let [o0, o1, o2, o3] = &mut out;
+            let r = Hex8::evaluate4(
+                [&hex; LANES],
+                Nodes4::Lanes {
+                    x: black_box(&x4),
+                    v: black_box(&v4),
+                },
+                [l0, l1, l2, l3],
+                [&hg; LANES],
+                [f0, f1, f2, f3],
+                [o0, o1, o2, o3],
+            );
+            black_box(r)
+        })
+    });
     group.finish();
 }
 
@@ -128,6 +186,50 @@ fn element_loop(c: &mut Criterion) {
                 dt = dt.min(r.critical_dt);
                 for (k, &n) in e.iter().enumerate() {
                     force[n] += r.forces[k];
+                }
+            }
+            let dt = 0.9 * dt;
+            for i in 0..x.len() {
+                v[i] -= force[i] * (dt / mass[i]);
+                x[i] += v[i] * dt;
+            }
+            black_box(dt)
+        })
+    });
+    // The same loop with the batch kernel, four elements per call (10 000 is a
+    // multiple of 4): `Hex8::evaluate4` gathering the nodes, scatter.
+    let laws: Vec<NeoHookeanLaw> = vec![NeoHookeanLaw::from(&mat); 4];
+    let mut laws: [NeoHookeanLaw; LANES] = laws.try_into().unwrap();
+    let mut forces = [Hex8Forces::default(); LANES];
+    let mut out = [Hex8Scalars::default(); LANES];
+    group.bench_function("element_loop_10k_batch4", |b| {
+        b.iter(|| {
+            force.iter_mut().for_each(|f| *f = Vector3::zeros());
+            let mut dt = f64::INFINITY;
+            for (es, hs) in elements.chunks_exact(LANES).zip(hexes.chunks_exact(LANES)) {
+                let [l0, l1, l2, l3] = &mut laws;
+                let [f0, f1, f2, f3] = &mut forces;
+                let [o0, o1, o2, o3] = &mut out;
+                let r = Hex8::evaluate4(
+                    [&hs[0], &hs[1], &hs[2], &hs[3]],
+                    Nodes4::Gather {
+                        nodes: [&es[0], &es[1], &es[2], &es[3]],
+                        x: &x,
+                        v: &v,
+                    },
+                    [l0, l1, l2, l3],
+                    [&hg; LANES],
+                    [f0, f1, f2, f3],
+                    [o0, o1, o2, o3],
+                );
+                for (((r, o), f), nodes) in r.iter().zip(&out).zip(&forces).zip(es) {
+                    r.as_ref().expect("valid");
+                    dt = dt.min(o.critical_dt);
+                    for (i, &n) in nodes.iter().enumerate() {
+                        let part = |p: &[[f64; 8]; 3]| Vector3::new(p[0][i], p[1][i], p[2][i]);
+                        force[n] +=
+                            part(&f.stress) + (part(&f.bulk_viscosity) + part(&f.hourglass));
+                    }
                 }
             }
             let dt = 0.9 * dt;

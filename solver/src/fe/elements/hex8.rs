@@ -230,13 +230,16 @@ pub fn von_mises(sigma: &Matrix3<f64>) -> f64 {
     (1.5 * dev.norm_squared()).sqrt()
 }
 
+mod batch;
 mod hourglass;
+mod lanes;
 mod mat3;
 mod polar;
 #[cfg(test)]
 mod reference;
 mod sums;
 
+pub use batch::{interleave, lane, prefetch, Errors4, NodalLanes, Nodes4, LANES};
 pub use polar::polar_rotation;
 
 use hourglass::{hourglass_energy_and_gradient, HourglassModuli};
@@ -335,7 +338,7 @@ pub struct Hex8Forces {
 
 /// What an evaluation gives besides the nodal forces ([`Hex8::evaluate`]); the
 /// fields are those of [`Hex8Response`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Hex8Scalars {
     pub critical_dt: f64,
     pub critical_dt_bound: f64,

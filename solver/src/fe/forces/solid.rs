@@ -19,7 +19,8 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use crate::fe::elements::hex8::{
-    cauchy_stress, von_mises, Hex8, Hex8Error, Hex8Forces, Hex8Scalars, HourglassControl, Nodal,
+    cauchy_stress, prefetch, von_mises, Hex8, Hex8Error, Hex8Forces, Hex8Scalars, HourglassControl,
+    Nodal, Nodes4, LANES,
 };
 use crate::fe::energy::Category;
 use crate::fe::error::SimError;
@@ -123,6 +124,9 @@ const PARALLEL_MIN_SOLIDS: usize = 256;
 /// forces stay in a core's L2 cache, and each chunk still splits into 16 parallel
 /// tasks of 32.
 const SCATTER_CHUNK: usize = 512;
+
+/// Solids per parallel task of the element loop (a multiple of [`LANES`]).
+const SOLIDS_PER_TASK: usize = 32;
 
 /// Nodes per parallel task of the force gather.
 const GATHER_MIN_NODES: usize = 64;
@@ -365,13 +369,15 @@ pub(crate) fn add_solid_forces(
     // sums are the same bits whatever the number of threads. Done a chunk at a
     // time, so that the forces are added while they are still in the cache (an
     // element's are 600 bytes; a whole mesh's would be read back from memory).
+    // The solids go to the element kernel in groups of `LANES` (the batch kernel
+    // for a group of Neo-Hookean solids, the same bits as one at a time).
     let parallel = solids.len() >= PARALLEL_MIN_SOLIDS;
     let evaluate = |solids: &mut [Solid]| {
-        let one = |solid: &mut Solid| solid.evaluate_at(at, dt);
+        let one = |task: &mut [Solid]| evaluate_task(task, at, dt);
         if parallel {
-            solids.par_iter_mut().with_min_len(32).for_each(one);
+            solids.par_chunks_mut(SOLIDS_PER_TASK).for_each(one);
         } else {
-            solids.iter_mut().for_each(one);
+            one(solids);
         }
     };
     // On one thread the forces are added solid by solid (the same order of
@@ -398,15 +404,16 @@ pub(crate) fn add_solid_forces(
     for c in 0..gather.chunks.len() {
         let end = (start + SCATTER_CHUNK).min(solids.len());
         let corners = &mut gather.corners[..8 * (end - start)];
-        let one = |(solid, corners): (&mut Solid, &mut [[V3; 3]])| {
-            solid.evaluate_at(at, dt);
-            solid.forces_by_corner(corners);
+        let one = |(task, corners): (&mut [Solid], &mut [[V3; 3]])| {
+            evaluate_task(task, at, dt);
+            for (solid, corners) in task.iter().zip(corners.chunks_mut(8)) {
+                solid.forces_by_corner(corners);
+            }
         };
         {
             solids[start..end]
-                .par_iter_mut()
-                .zip(corners.par_chunks_mut(8))
-                .with_min_len(32)
+                .par_chunks_mut(SOLIDS_PER_TASK)
+                .zip(corners.par_chunks_mut(8 * SOLIDS_PER_TASK))
                 .for_each(one);
         }
         for solid in &solids[start..end] {
@@ -497,7 +504,40 @@ impl Solid {
             gather(&at.nodes.x, &self.nodes),
             gather(&at.nodes.v, &self.nodes),
         );
-        self.evaluated = match self.evaluate(&xs, &vs, dt) {
+        let r = self.evaluate(&xs, &vs, dt);
+        self.record(r);
+    }
+
+    /// Asks for the data an evaluation reads and writes to be brought into the
+    /// cache (no effect on any result).
+    #[inline]
+    fn prefetch(&self) {
+        self.hex.prefetch();
+        prefetch(&self.forces);
+        prefetch(&self.nodes);
+        prefetch(&self.material);
+    }
+
+    /// The Neo-Hookean law and what else the batch kernel needs of this solid, or
+    /// None for another material.
+    #[inline]
+    fn batch_parts(&mut self) -> Option<BatchParts<'_>> {
+        match &mut self.material {
+            SolidMaterial::NeoHookean(law) => Some((
+                &self.hex,
+                law,
+                &self.hourglass,
+                &mut self.forces,
+                &self.nodes,
+            )),
+            SolidMaterial::OgdenProny(_) => None,
+        }
+    }
+
+    /// Keeps an evaluation's result (see [`Self::evaluate_at`]).
+    #[inline]
+    fn record(&mut self, r: Result<(Hex8Scalars, f64), Hex8Error>) {
+        self.evaluated = match r {
             Err(e) => Err(e),
             Ok((r, dissipated)) => {
                 let f = Evaluated {
@@ -516,6 +556,86 @@ impl Solid {
                 Ok(f)
             }
         };
+    }
+}
+
+/// A Neo-Hookean solid's element, law, hourglass control, forces and nodes, borrowed
+/// apart for the batch kernel.
+type BatchParts<'a> = (
+    &'a Hex8,
+    &'a mut NeoHookeanLaw,
+    &'a HourglassControl,
+    &'a mut Hex8Forces,
+    &'a [usize; 8],
+);
+
+/// Evaluates `solids` in order (as [`Solid::evaluate_at`] each), [`LANES`] at a
+/// time ([`evaluate_group_at`]), asking the processor for the next group's data
+/// while one is evaluated: a solid is about 2 kB, a big mesh's do not stay in the
+/// cache from step to step, and the batch kernel is fast enough to wait for them
+/// (measured: docs/benchmarks.md).
+fn evaluate_task(solids: &mut [Solid], at: &State, dt: f64) {
+    let mut rest = solids;
+    while !rest.is_empty() {
+        let (group, tail) = rest.split_at_mut(LANES.min(rest.len()));
+        for next in tail.iter().take(LANES) {
+            next.prefetch();
+        }
+        evaluate_group_at(group, at, dt);
+        rest = tail;
+    }
+}
+
+/// Evaluates a group of up to [`LANES`] solids (as [`Solid::evaluate_at`] each):
+/// a full group of Neo-Hookean solids in one call of the batch kernel
+/// (`Hex8::evaluate4`, whose chains of dependent operations then overlap), any
+/// other group — a viscous material, the mesh's last few solids — one solid at a
+/// time. The results are the same bits either way (`hex8/batch.rs`). The
+/// Ogden–Prony law costs several times the element kernel, so batching its
+/// solids would gain little.
+fn evaluate_group_at(group: &mut [Solid], at: &State, dt: f64) {
+    if let Ok(four) = <&mut [Solid; LANES]>::try_from(&mut *group) {
+        if four
+            .iter()
+            .all(|s| matches!(s.material, SolidMaterial::NeoHookean(_)))
+        {
+            evaluate4_at(four, at);
+            return;
+        }
+    }
+    for solid in group {
+        solid.evaluate_at(at, dt);
+    }
+}
+
+/// Four Neo-Hookean solids by the batch kernel (which gathers their nodes).
+#[inline]
+fn evaluate4_at(four: &mut [Solid; LANES], at: &State) {
+    let [a, b, c, d] = four;
+    let (Some(a), Some(b), Some(c), Some(d)) = (
+        a.batch_parts(),
+        b.batch_parts(),
+        c.batch_parts(),
+        d.batch_parts(),
+    ) else {
+        unreachable!("the caller checked the materials");
+    };
+    let mut out = [Hex8Scalars::default(); LANES];
+    let [o0, o1, o2, o3] = &mut out;
+    let errors = Hex8::evaluate4(
+        [a.0, b.0, c.0, d.0],
+        Nodes4::Gather {
+            nodes: [a.4, b.4, c.4, d.4],
+            x: &at.nodes.x,
+            v: &at.nodes.v,
+        },
+        [a.1, b.1, c.1, d.1],
+        [a.2, b.2, c.2, d.2],
+        [a.3, b.3, c.3, d.3],
+        [o0, o1, o2, o3],
+    );
+    for ((solid, r), out) in four.iter_mut().zip(errors).zip(&out) {
+        solid.record(r.map(|()| (*out, 0.0)));
     }
 }
 
@@ -548,8 +668,10 @@ pub(crate) fn commit_viscous_states(solids: &mut [Solid]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fe::assembly::Nodes;
     use crate::fe::elements::hex8::to_nodal;
     use crate::fe::materials::NeoHookean;
+    use crate::fe::mesh;
     use crate::fe::test_models::{evaluate_term, free_nodes, unit_cube};
     use nalgebra::Vector3;
 
@@ -715,6 +837,158 @@ mod tests {
         let err = evaluate(solid, &x, 0.25).unwrap_err();
         assert!(
             matches!(err, SimError::InvertedElement { element: 3, time, .. } if time == 0.25),
+            "{err:?}"
+        );
+    }
+
+    /// A row of `n` unit cubes (`mesh::block`) as model elements 0, 1, …: every
+    /// eighth's sixth and seventh of the flesh's Ogden–Prony, the others
+    /// Neo-Hookean, every third with hourglass control halved; the nodes moved
+    /// and moving (seeded), so that each solid does all its work.
+    fn row_of_solids(n: usize) -> (Vec<Solid>, Nodes) {
+        let (positions, elements) =
+            mesh::block(V3::zeros(), V3::new(n as f64, 1.0, 1.0), [n, 1, 1]);
+        let solids = elements
+            .iter()
+            .enumerate()
+            .map(|(e, c)| {
+                let material = if e % 8 == 5 || e % 8 == 6 {
+                    SolidMaterial::ogden_prony(OgdenProny::viva_plus_flesh())
+                } else {
+                    SolidMaterial::NeoHookean(NeoHookeanLaw::from(&NeoHookean {
+                        density: 1000.0,
+                        young: 1e6 * (1.0 + 0.1 * e as f64),
+                        poisson: 0.3,
+                    }))
+                };
+                let coefficient = if e % 3 == 0 { 0.5 } else { 1.0 };
+                Solid::new(
+                    e,
+                    *c,
+                    Hex8::new(&c.map(|k| positions[k])).unwrap(),
+                    material,
+                    HourglassControl { coefficient },
+                )
+            })
+            .collect();
+        let wave = |k: usize, s: f64| (s * (k as f64 + 1.0)).sin();
+        let moved: Vec<(V3, f64)> = positions
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                (
+                    p + V3::new(wave(k, 1.3), wave(k, 2.1), wave(k, 0.7)) * 0.03,
+                    1.0,
+                )
+            })
+            .collect();
+        let mut nodes = free_nodes(&moved);
+        for (k, v) in nodes.v.iter_mut().enumerate() {
+            *v = V3::new(wave(k, 0.9), wave(k, 1.7), wave(k, 2.9)) * 0.5;
+        }
+        (solids, nodes)
+    }
+
+    /// Every float a solid keeps of its last evaluation, as bits.
+    fn evaluation_bits(s: &Solid) -> (Vec<u64>, bool, Result<(u64, u64), Hex8Error>) {
+        let f = &s.forces;
+        let mut b: Vec<f64> = [f.stress, f.hourglass, f.bulk_viscosity]
+            .iter()
+            .flatten()
+            .flatten()
+            .copied()
+            .collect();
+        b.extend(s.stress.iter());
+        b.extend(s.deformation_gradient.iter());
+        b.extend([s.volume_ratio, s.energy_density]);
+        if let SolidMaterial::OgdenProny(viscous) = &s.material {
+            b.extend(viscous.trial.maxwell.iter().flat_map(|m| m.iter()));
+        }
+        let evaluated = s
+            .evaluated
+            .clone()
+            .map(|e| (e.dt.to_bits(), e.dissipated.to_bits()));
+        (
+            b.into_iter().map(f64::to_bits).collect(),
+            f.compressing,
+            evaluated,
+        )
+    }
+
+    #[test]
+    fn solids_in_groups_give_the_bits_of_one_at_a_time() {
+        // 19 solids: full groups of Neo-Hookean ones (the batch kernel), groups
+        // with Ogden–Prony ones (one at a time, both kinds) and a last group of
+        // three. Independent value: `Solid::evaluate_at`, solid by solid.
+        let (solids, nodes) = row_of_solids(19);
+        let dt = 1e-4;
+        evaluate_term(&nodes, &[], 0.0, |at, _, _| {
+            let mut grouped = solids.clone();
+            evaluate_task(&mut grouped, at, dt);
+            let mut single = solids.clone();
+            for solid in &mut single {
+                solid.evaluate_at(at, dt);
+            }
+            for (a, b) in grouped.iter().zip(&single) {
+                assert_eq!(
+                    evaluation_bits(a),
+                    evaluation_bits(b),
+                    "solid {}",
+                    a.element
+                );
+                assert!(a.evaluated.is_ok());
+            }
+            Ok(())
+        })
+        .unwrap();
+        // The batch kernel did see full Neo-Hookean groups (0–3, 8–11) and the
+        // Ogden–Prony ones made groups 4–7 and 12–15 go one at a time.
+        let neo = |s: &Solid| matches!(s.material, SolidMaterial::NeoHookean(_));
+        assert!(solids[..4].iter().all(neo) && !solids[4..8].iter().all(neo));
+    }
+
+    #[test]
+    fn an_inverted_solid_in_a_group_names_its_model_element() {
+        // Four Neo-Hookean solids evaluated by the batch kernel, one of them pushed
+        // inside out: the engine's error names that element with the Jacobian the
+        // one-element kernel reports.
+        let (mut solids, mut nodes) = row_of_solids(4);
+        for solid in solids.iter_mut() {
+            solid.material = SolidMaterial::NeoHookean(NeoHookeanLaw::from(&NeoHookean {
+                density: 1000.0,
+                young: 1e6,
+                poisson: 0.3,
+            }));
+        }
+        // Element 2's far face (ξ = +1, nodes 1, 2, 5, 6) pulled back through
+        // its near one; element 3, which shares that face, is only stretched.
+        let far = [1, 2, 5, 6].map(|i| solids[2].nodes[i]);
+        for k in far {
+            nodes.x[k].x = 1.5;
+        }
+        let mut probe = solids[2].clone();
+        evaluate_term(&nodes, &[], 0.5, |at, _, _| {
+            probe.evaluate_at(at, 0.0);
+            Ok(())
+        })
+        .unwrap();
+        let Err(Hex8Error::Inverted { jacobian }) = probe.evaluated else {
+            panic!(
+                "element 2 must be inverted on its own: {:?}",
+                probe.evaluated
+            );
+        };
+        let mut gather = SolidGather::default();
+        let err = evaluate_term(&nodes, &[], 0.5, |at, forces, stable| {
+            add_solid_forces(&mut solids, &mut gather, at, 0.0, forces, stable)
+        })
+        .unwrap_err();
+        assert!(
+            matches!(
+                err,
+                SimError::InvertedElement { element: 2, time, jacobian: j, .. }
+                    if time == 0.5 && j.to_bits() == jacobian.to_bits()
+            ),
             "{err:?}"
         );
     }

@@ -7,6 +7,18 @@ use super::mat3::{self, Vec3};
 use super::sums::Sums;
 use super::Nodal;
 
+/// The three families of hourglass strains of [`hourglass_energy_and_gradient`]:
+/// (mode, component, ∂H/∂x factor); components 0 = x, 1 = y, 2 = z.
+/// Each row: normal strain e₁, normal strain e₂, the two terms of the shear.
+pub(super) const FAMILIES: [[(usize, usize, usize); 4]; 3] = [
+    // ζ-linear: bending in the xy plane: e₁ = a q₁ₓ, e₂ = b q₀ᵧ, γ = b q₀ₓ + a q₁ᵧ
+    [(1, 0, 0), (0, 1, 1), (0, 0, 1), (1, 1, 0)],
+    // η-linear: zx plane: e₁ = a q₂ₓ, e₂ = c q₀_z, γ = a q₂_z + c q₀ₓ
+    [(2, 0, 0), (0, 2, 2), (2, 2, 0), (0, 0, 2)],
+    // ξ-linear: yz plane: e₁ = b q₂ᵧ, e₂ = c q₁_z, γ = c q₁ᵧ + b q₂_z
+    [(2, 1, 1), (1, 2, 2), (1, 1, 2), (2, 2, 1)],
+];
+
 /// Assumed-strain hourglass energy and its gradient with respect to the modal
 /// amplitudes q_α (components in the element's box frame, α: ηζ, ζξ, ξη, ξηζ).
 ///
@@ -47,16 +59,6 @@ pub(super) fn hourglass_energy_and_gradient(
     let ninth = 1.0 / 9.0;
     let mut g = [mat3::ZERO; 4];
     let mut w = 0.0;
-    // (mode, component, ∂H/∂x factor); components 0 = x, 1 = y, 2 = z.
-    // Each row: normal strain e₁, normal strain e₂, the two terms of the shear.
-    const FAMILIES: [[(usize, usize, usize); 4]; 3] = [
-        // ζ-linear: bending in the xy plane: e₁ = a q₁ₓ, e₂ = b q₀ᵧ, γ = b q₀ₓ + a q₁ᵧ
-        [(1, 0, 0), (0, 1, 1), (0, 0, 1), (1, 1, 0)],
-        // η-linear: zx plane: e₁ = a q₂ₓ, e₂ = c q₀_z, γ = a q₂_z + c q₀ₓ
-        [(2, 0, 0), (0, 2, 2), (2, 2, 0), (0, 0, 2)],
-        // ξ-linear: yz plane: e₁ = b q₂ᵧ, e₂ = c q₁_z, γ = c q₁ᵧ + b q₂_z
-        [(2, 1, 1), (1, 2, 2), (1, 1, 2), (2, 2, 1)],
-    ];
     let factor = [a, b, c];
     for [n1, n2, s1, s2] in FAMILIES {
         let (k1, k2, k3, k4) = (factor[n1.2], factor[n2.2], factor[s1.2], factor[s2.2]);

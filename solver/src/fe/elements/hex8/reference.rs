@@ -461,7 +461,7 @@ fn remove_net_moment(x: &[Vector3<f64>; 8], forces: &mut [Vector3<f64>; 8]) {
 }
 
 #[cfg(test)]
-mod equivalence {
+pub(super) mod equivalence {
     //! The present kernel (`Hex8::compute_with`) against the one above, on seeded
     //! random elements: distorted references of sizes from 1 mm to 1 m away from
     //! the origin, deformed by a random stretch, a rotation of any angle and
@@ -479,7 +479,7 @@ mod equivalence {
 
     const TOLERANCE: f64 = 1e-12;
 
-    fn rng(mut seed: u64) -> impl FnMut() -> f64 {
+    pub(crate) fn rng(mut seed: u64) -> impl FnMut() -> f64 {
         move || {
             seed ^= seed << 13;
             seed ^= seed >> 7;
@@ -489,9 +489,9 @@ mod equivalence {
     }
 
     /// One random case: reference nodes, current nodes, velocities.
-    type Case = ([Vector3<f64>; 8], [Vector3<f64>; 8], [Vector3<f64>; 8]);
+    pub(crate) type Case = ([Vector3<f64>; 8], [Vector3<f64>; 8], [Vector3<f64>; 8]);
 
-    fn case(u: &mut impl FnMut() -> f64, index: usize) -> Case {
+    pub(crate) fn case(u: &mut impl FnMut() -> f64, index: usize) -> Case {
         let size = 10f64.powf(-3.0 + 1.5 * (u() + 1.0));
         let offset = Vector3::new(u(), u(), u()) * 3.0 * size;
         let shape = Matrix3::identity() + Matrix3::from_fn(|_, _| 0.2 * u());
