@@ -239,7 +239,7 @@ mod polar;
 mod reference;
 mod sums;
 
-pub use batch::{interleave, lane, prefetch, Errors4, NodalLanes, Nodes4, LANES};
+pub use batch::{batch_pays, interleave, lane, prefetch, Errors4, NodalLanes, Nodes4, LANES};
 pub use polar::polar_rotation;
 
 use hourglass::{hourglass_energy_and_gradient, HourglassModuli};

@@ -19,8 +19,8 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use crate::fe::elements::hex8::{
-    cauchy_stress, prefetch, von_mises, Hex8, Hex8Error, Hex8Forces, Hex8Scalars, HourglassControl,
-    Nodal, Nodes4, LANES,
+    batch_pays, cauchy_stress, prefetch, von_mises, Hex8, Hex8Error, Hex8Forces, Hex8Scalars,
+    HourglassControl, Nodal, Nodes4, LANES,
 };
 use crate::fe::energy::Category;
 use crate::fe::error::SimError;
@@ -588,16 +588,18 @@ fn evaluate_task(solids: &mut [Solid], at: &State, dt: f64) {
 
 /// Evaluates a group of up to [`LANES`] solids (as [`Solid::evaluate_at`] each):
 /// a full group of Neo-Hookean solids in one call of the batch kernel
-/// (`Hex8::evaluate4`, whose chains of dependent operations then overlap), any
-/// other group — a viscous material, the mesh's last few solids — one solid at a
-/// time. The results are the same bits either way (`hex8/batch.rs`). The
+/// (`Hex8::evaluate4`, whose chains of dependent operations then overlap) where
+/// that pays (`hex8::batch_pays`: with AVX2), any other group — a viscous
+/// material, the mesh's last few solids, a processor without AVX2 — one solid at
+/// a time. The results are the same bits either way (`hex8/batch.rs`). The
 /// Ogden–Prony law costs several times the element kernel, so batching its
 /// solids would gain little.
 fn evaluate_group_at(group: &mut [Solid], at: &State, dt: f64) {
     if let Ok(four) = <&mut [Solid; LANES]>::try_from(&mut *group) {
-        if four
-            .iter()
-            .all(|s| matches!(s.material, SolidMaterial::NeoHookean(_)))
+        if batch_pays()
+            && four
+                .iter()
+                .all(|s| matches!(s.material, SolidMaterial::NeoHookean(_)))
         {
             evaluate4_at(four, at);
             return;

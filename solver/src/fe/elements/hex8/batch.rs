@@ -2,13 +2,16 @@
 //! four-wide vector ([`Lanes`]): what the engine calls for each group of four
 //! solids of the same law.
 //!
-//! **Why.** The one-element kernel (`Hex8::kernel`) is bound by the latency of
-//! its chains of dependent operations — the polar iteration's Newton steps (a
-//! division each), F⁻ᵀ, ln J, the stable step's square roots and divisions —
-//! not by its instruction count (docs/benchmarks.md). Four elements' chains are
-//! independent: with every scalar of the kernel a vector across four elements,
-//! one chain does the work of four in the same latency, and the 3 × 3 algebra
-//! needs no shuffles (each lane is a whole element).
+//! **Why.** The one-element kernel (`Hex8::kernel`) runs long chains of
+//! dependent operations — the polar iteration's Newton steps (a division each),
+//! F⁻ᵀ, ln J, the stable step's square roots and divisions — and spends a
+//! quarter of its lanes on padding and its shuffles on the 3 × 3 algebra and the
+//! eight-node sums. Four elements' chains are independent: with every scalar of
+//! the kernel a vector across four elements, one chain does the work of four,
+//! every lane is useful and no operation needs a shuffle. Measured with AVX2:
+//! 1 343 instead of 1 980 instructions per element, 100 instead of 154–169 ns
+//! (docs/benchmarks.md). The baseline copy (SSE2, two registers per lane
+//! vector) is slower than the one-element kernel: [`batch_pays`] tells.
 //!
 //! **Same bits as the one-element kernel.** Every scalar of `Hex8::kernel` is
 //! computed here, lane by lane, by the same IEEE operations in the same order
@@ -170,9 +173,11 @@ pub type Errors4 = [Result<(), Hex8Error>; LANES];
 impl Hex8 {
     /// [`Self::evaluate`] for four elements at once (`hexes[e]` with nodes
     /// `x[·][·][e]`, velocities `v[·][·][e]`, its law and hourglass control,
-    /// writing its forces into `forces[e]`): the same results to the bit, about
-    /// four elements in the time of two (module docs). Any law: it is called per
-    /// element, as by `evaluate`. No heap allocation.
+    /// writing its forces into `forces[e]` and the rest into `out[e]`; the
+    /// error, if any, in its lane of the result, `forces[e]` and `out[e]` then
+    /// unspecified): the same results to the bit, with AVX2 in about 60 % of the
+    /// time of four `evaluate` calls (module docs; [`batch_pays`]). Any law: it is
+    /// called per element, as by `evaluate`. No heap allocation.
     ///
     /// As `evaluate`, compiled twice on x86-64 (for AVX2, whose four-wide vectors
     /// are the lanes, and for the baseline), the copy chosen at run time; both
@@ -234,6 +239,24 @@ pub fn prefetch<T>(value: &T) {
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = value;
+}
+
+/// Whether [`Hex8::evaluate4`] is faster here than four [`Hex8::evaluate`]
+/// calls: with AVX2 (a lane vector is one register) it takes about half their
+/// time; the baseline copy (SSE2: two registers per lane vector, twice the
+/// spills) was measured 1.5 times slower than the one-element kernel, so a caller
+/// should evaluate one element at a time there. The results are the same bits
+/// either way.
+#[inline]
+pub fn batch_pays() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// [`kernel4`] compiled for AVX2 (without FMA, which would change the bits).
