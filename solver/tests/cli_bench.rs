@@ -9,7 +9,16 @@ fn the_solid_bench_prints_one_json_line_with_the_same_bits_on_every_thread_count
     // evaluates them on both threads (it does from 256), and it sums their forces in
     // element order, so 1 thread and 2 give the same positions bit for bit.
     let o = Command::new(env!("CARGO_BIN_EXE_armsim"))
-        .args(["bench", "--solid", "--elements", "1000", "--steps", "3", "--rounds", "2"])
+        .args([
+            "bench",
+            "--solid",
+            "--elements",
+            "1000",
+            "--steps",
+            "3",
+            "--rounds",
+            "2",
+        ])
         .env("RAYON_NUM_THREADS", "2")
         .output()
         .unwrap();
@@ -24,7 +33,11 @@ fn the_solid_bench_prints_one_json_line_with_the_same_bits_on_every_thread_count
     assert_eq!(v["identical_bits"], true);
     // Two rounds, each with its own ratio; the reported one is the best rounds'.
     assert_eq!(v["rounds"], 2);
-    assert_eq!(v["speedup_per_round"].as_array().map(|a| a.len()), Some(2), "{v}");
+    assert_eq!(
+        v["speedup_per_round"].as_array().map(|a| a.len()),
+        Some(2),
+        "{v}"
+    );
     for key in [
         "ns_per_element_cycle_1_thread",
         "ns_per_element_cycle_all_threads",
@@ -42,7 +55,10 @@ fn a_solid_bench_without_elements_or_with_zero_elements_or_rounds_is_refused() {
     for (args, names) in [
         (vec!["bench", "--solid"], "elements"),
         (vec!["bench", "--solid", "--elements", "0"], "elements"),
-        (vec!["bench", "--solid", "--elements", "8", "--rounds", "0"], "rounds"),
+        (
+            vec!["bench", "--solid", "--elements", "8", "--rounds", "0"],
+            "rounds",
+        ),
     ] {
         let o = Command::new(env!("CARGO_BIN_EXE_armsim"))
             .args(&args)

@@ -299,6 +299,12 @@ fn column<S: Lanes>(c: [&[f64; 4]; LANES]) -> Vec3<S> {
     [x, y, z]
 }
 
+/// The same 3 × 3 matrix (three padded columns) of four elements, column by column.
+#[inline(always)]
+fn columns<S: Lanes>(m: [&super::Columns; LANES]) -> [Vec3<S>; 3] {
+    [0, 1, 2].map(|col| column::<S>(m.map(|m| &m[col])))
+}
+
 /// One value per element as a lane vector.
 #[inline(always)]
 fn scalar<S: Lanes>(s: [f64; LANES]) -> V<S> {
@@ -690,15 +696,7 @@ fn kernel4<L: SolidLaw, S: Lanes>(
     };
     let critical_dt = S::mul(S::div(length, c), viscous_reduction);
     // The element eigenvalue bound: S = F⁻ᵀ G F⁻¹, its upper triangle.
-    let mut gram = [[zero; 3]; 3];
-    for col in 0..3 {
-        gram[col] = column::<S>([
-            &h0.gradient_gram[col],
-            &h1.gradient_gram[col],
-            &h2.gradient_gram[col],
-            &h3.gradient_gram[col],
-        ]);
-    }
+    let gram = columns::<S>([h0, h1, h2, h3].map(|h| &h.gradient_gram));
     let a = [
         mul_vec::<S>(&f_inv_t, &gram[0]),
         mul_vec::<S>(&f_inv_t, &gram[1]),
@@ -792,15 +790,7 @@ fn kernel4<L: SolidLaw, S: Lanes>(
     // 6. Hourglass: modal amplitudes in the co-rotated box frame.
     let mut hourglass_energy = [0.0; LANES];
     if on_bits != 0 {
-        let mut axes = [[zero; 3]; 3];
-        for col in 0..3 {
-            axes[col] = column::<S>([
-                &h0.reference_axes[col],
-                &h1.reference_axes[col],
-                &h2.reference_axes[col],
-                &h3.reference_axes[col],
-            ]);
-        }
+        let axes = columns::<S>([h0, h1, h2, h3].map(|h| &h.reference_axes));
         let frame = [
             mul_vec::<S>(&rotation, &axes[0]),
             mul_vec::<S>(&rotation, &axes[1]),

@@ -312,6 +312,27 @@ impl Lanes for Avx2 {
     }
 }
 
+/// Test helper: runs the generic function `$check::<U>()` with the portable unit
+/// and, where the processor has AVX2, with the AVX2 one in a function compiled for
+/// it (as the kernels run).
+#[cfg(test)]
+macro_rules! on_every_unit {
+    ($check:ident) => {{
+        $check::<$crate::fe::elements::hex8::lanes::Portable>();
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2() {
+                $check::<$crate::fe::elements::hex8::lanes::Avx2>();
+            }
+            // SAFETY: the processor has AVX2 (checked on the line above).
+            unsafe { avx2() }
+        }
+    }};
+}
+#[cfg(test)]
+pub(super) use on_every_unit;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -391,17 +412,6 @@ mod tests {
 
     #[test]
     fn lane_operations_are_the_scalar_ones() {
-        check::<Portable>();
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor has AVX2 (checked on the line above).
-            unsafe { check_avx2() }
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn check_avx2() {
-        check::<Avx2>();
+        on_every_unit!(check);
     }
 }

@@ -19,7 +19,7 @@ use super::sums::Sums;
 pub(super) type Vec3 = [f64; 4];
 
 /// A 3 × 3 matrix as three padded columns on the vector unit.
-pub(super) type Mat3<S> = [<S as Sums>::V; 3];
+pub(super) type Mat3<S> = [<S as super::lanes::Lanes>::V; 3];
 
 /// A 3 × 3 matrix in memory by padded columns: `m[j][i]` = M_ij.
 pub(super) type Columns = [Vec3; 3];
@@ -163,7 +163,6 @@ pub(super) fn inverse_transpose<S: Sums>(x: &Mat3<S>) -> Option<(Mat3<S>, f64)> 
 
 #[cfg(test)]
 mod tests {
-    use super::super::sums::Portable;
     use super::*;
     use nalgebra::Vector3;
 
@@ -223,17 +222,6 @@ mod tests {
 
     #[test]
     fn the_array_algebra_is_nalgebras_to_the_bit() {
-        check::<Portable>();
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor has AVX2 (checked on the line above).
-            unsafe { check_avx2() }
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn check_avx2() {
-        check::<super::super::sums::Avx2>();
+        super::super::lanes::on_every_unit!(check);
     }
 }

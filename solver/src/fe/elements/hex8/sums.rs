@@ -10,25 +10,22 @@
 //!   spills.
 //!
 //! The intrinsics do the same operations in the same order — so the same bits —
-//! as the portable form (tested below).
+//! as the portable form (tested below). The two vector units are `lanes.rs`'s
+//! types, whose lane arithmetic this builds on.
 
-/// The kernel's vector operations (see the module docs). Lanes are numbered
-/// 0–3; the 3 × 3 algebra keeps lane 3 at 0.
-pub(super) trait Sums {
-    /// Four lanes of f64.
-    type V: Copy;
+#[cfg(target_arch = "x86_64")]
+pub(super) use super::lanes::Avx2;
+use super::lanes::Lanes;
+pub(super) use super::lanes::Portable;
+
+/// The kernel's vector operations (see the module docs), beyond the lane
+/// arithmetic of [`Lanes`] (load, store, splat, +, −, ×, ÷), on the same two
+/// vector units. Lanes are numbered 0–3; the 3 × 3 algebra keeps lane 3 at 0.
+pub(super) trait Sums: Lanes {
     /// [a₀·b₀, a₁·b₁, a₂·b₂, a₃·b₃], each summed as [`super::dot8`] does.
     fn dot8x4(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4];
     /// [`Self::dot8x4`] as a vector.
     fn dot8x4v(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> Self::V;
-    fn load(a: &[f64; 4]) -> Self::V;
-    fn store(v: Self::V) -> [f64; 4];
-    /// x in every lane.
-    fn splat(x: f64) -> Self::V;
-    fn add(a: Self::V, b: Self::V) -> Self::V;
-    fn sub(a: Self::V, b: Self::V) -> Self::V;
-    fn mul(a: Self::V, b: Self::V) -> Self::V;
-    fn div(a: Self::V, b: Self::V) -> Self::V;
     /// Lane i of v in every lane (i < 3).
     fn broadcast<const I: usize>(v: Self::V) -> Self::V;
     /// [v₁, v₂, v₀, v₃].
@@ -41,12 +38,7 @@ pub(super) trait Sums {
     fn transpose3(m: [Self::V; 3]) -> [Self::V; 3];
 }
 
-/// Plain Rust (any processor).
-pub(super) struct Portable;
-
 impl Sums for Portable {
-    type V = [f64; 4];
-
     #[inline(always)]
     fn dot8x4(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4] {
         let mut r = [0.0; 4];
@@ -58,34 +50,6 @@ impl Sums for Portable {
     #[inline(always)]
     fn dot8x4v(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4] {
         Self::dot8x4(a, b)
-    }
-    #[inline(always)]
-    fn load(a: &[f64; 4]) -> [f64; 4] {
-        *a
-    }
-    #[inline(always)]
-    fn store(v: [f64; 4]) -> [f64; 4] {
-        v
-    }
-    #[inline(always)]
-    fn splat(x: f64) -> [f64; 4] {
-        [x; 4]
-    }
-    #[inline(always)]
-    fn add(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
-        [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
-    }
-    #[inline(always)]
-    fn sub(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
-        [a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]]
-    }
-    #[inline(always)]
-    fn mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
-        [a[0] * b[0], a[1] * b[1], a[2] * b[2], a[3] * b[3]]
-    }
-    #[inline(always)]
-    fn div(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
-        [a[0] / b[0], a[1] / b[1], a[2] / b[2], a[3] / b[3]]
     }
     #[inline(always)]
     fn broadcast<const I: usize>(v: [f64; 4]) -> [f64; 4] {
@@ -113,17 +77,10 @@ impl Sums for Portable {
     }
 }
 
-/// AVX intrinsics. Only used by `Hex8::evaluate_avx2`, which runs after the
-/// processor was found to have AVX2.
-#[cfg(target_arch = "x86_64")]
-pub(super) struct Avx2;
-
 // SAFETY (every `unsafe` block below): `Avx2` is only used on processors with
 // AVX2 (see the type), and the loads and stores are of four or eight f64.
 #[cfg(target_arch = "x86_64")]
 impl Sums for Avx2 {
-    type V = std::arch::x86_64::__m256d;
-
     #[inline(always)]
     fn dot8x4(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> [f64; 4] {
         Self::store(Self::dot8x4v(a, b))
@@ -131,36 +88,6 @@ impl Sums for Avx2 {
     #[inline(always)]
     fn dot8x4v(a: [&[f64; 8]; 4], b: [&[f64; 8]; 4]) -> Self::V {
         unsafe { dot8x4_avx(a, b) }
-    }
-    #[inline(always)]
-    fn load(a: &[f64; 4]) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_loadu_pd(a.as_ptr()) }
-    }
-    #[inline(always)]
-    fn store(v: Self::V) -> [f64; 4] {
-        let mut r = [0.0; 4];
-        unsafe { std::arch::x86_64::_mm256_storeu_pd(r.as_mut_ptr(), v) };
-        r
-    }
-    #[inline(always)]
-    fn splat(x: f64) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_set1_pd(x) }
-    }
-    #[inline(always)]
-    fn add(a: Self::V, b: Self::V) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_add_pd(a, b) }
-    }
-    #[inline(always)]
-    fn sub(a: Self::V, b: Self::V) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_sub_pd(a, b) }
-    }
-    #[inline(always)]
-    fn mul(a: Self::V, b: Self::V) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_mul_pd(a, b) }
-    }
-    #[inline(always)]
-    fn div(a: Self::V, b: Self::V) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_div_pd(a, b) }
     }
     #[inline(always)]
     fn broadcast<const I: usize>(v: Self::V) -> Self::V {
