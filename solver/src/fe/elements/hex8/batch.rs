@@ -1011,8 +1011,8 @@ fn nodal_forces<S: Lanes>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::reference::equivalence::{case, rng};
-    use super::super::{to_nodal, NATURAL_COORDINATES};
+    use super::super::reference::equivalence::{bad_elements, case, rng, unit_cube};
+    use super::super::to_nodal;
     use super::*;
     use crate::fe::materials::{NeoHookean, NeoHookeanLaw, OgdenProny, OgdenPronyStep};
     use nalgebra::Vector3;
@@ -1280,21 +1280,9 @@ mod tests {
             young: 1e6,
             poisson: 0.3,
         });
-        let cube: [Vector3<f64>; 8] = NATURAL_COORDINATES.map(|c| Vector3::new(c[0], c[1], c[2]));
+        let cube = unit_cube();
         let hex = Hex8::new(&cube).unwrap();
-        let mut corner = cube;
-        corner[6] = Vector3::new(-0.8, -0.7, -0.9);
-        let mut nan = cube;
-        nan[2].z = f64::NAN;
-        let mut far = cube;
-        far[5].x = f64::INFINITY;
-        let bad = [
-            corner,
-            cube.map(|p| Vector3::new(-p.x, p.y, p.z)),
-            cube.map(|p| Vector3::new(p.x, p.y, 0.0)),
-            nan,
-            far,
-        ];
+        let bad = bad_elements();
         let good = cube.map(|p| p * 1.01 + Vector3::new(0.01 * p.y, 0.0, -0.02 * p.x));
         let rest = to_nodal(&[Vector3::zeros(); 8]);
         let mut errors = 0;

@@ -488,6 +488,30 @@ pub(super) mod equivalence {
         }
     }
 
+    /// The natural-coordinate cube (nodes at ±1).
+    pub(crate) fn unit_cube() -> [Vector3<f64>; 8] {
+        NATURAL_COORDINATES.map(|c| Vector3::new(c[0], c[1], c[2]))
+    }
+
+    /// The cube's nodes moved so that every kernel must refuse them: inverted at a
+    /// corner, mirrored (J < 0), flattened (J = 0), a NaN node, an infinite node.
+    pub(crate) fn bad_elements() -> [[Vector3<f64>; 8]; 5] {
+        let cube = unit_cube();
+        let mut corner = cube;
+        corner[6] = Vector3::new(-0.8, -0.7, -0.9);
+        let mut nan = cube;
+        nan[2].z = f64::NAN;
+        let mut far = cube;
+        far[5].x = f64::INFINITY;
+        [
+            corner,
+            cube.map(|p| Vector3::new(-p.x, p.y, p.z)),
+            cube.map(|p| Vector3::new(p.x, p.y, 0.0)),
+            nan,
+            far,
+        ]
+    }
+
     /// One random case: reference nodes, current nodes, velocities.
     pub(crate) type Case = ([Vector3<f64>; 8], [Vector3<f64>; 8], [Vector3<f64>; 8]);
 
@@ -719,25 +743,13 @@ pub(super) mod equivalence {
             young: 1e6,
             poisson: 0.3,
         };
-        let cube: [Vector3<f64>; 8] = NATURAL_COORDINATES.map(|c| Vector3::new(c[0], c[1], c[2]));
+        let cube = unit_cube();
         let (new, old) = (
             Hex8::new(&cube).unwrap(),
             ReferenceHex8::new(&cube).unwrap(),
         );
         let rest = [Vector3::zeros(); 8];
-        let mut corner = cube;
-        corner[6] = Vector3::new(-0.8, -0.7, -0.9);
-        let mut nan = cube;
-        nan[2].z = f64::NAN;
-        let mut far = cube;
-        far[5].x = f64::INFINITY;
-        for x in [
-            corner,
-            cube.map(|p| Vector3::new(-p.x, p.y, p.z)),
-            cube.map(|p| Vector3::new(p.x, p.y, 0.0)),
-            nan,
-            far,
-        ] {
+        for x in bad_elements() {
             let hg = HourglassControl::default();
             assert_eq!(
                 new.compute(&x, &rest, &mat, &hg).unwrap_err(),
