@@ -300,9 +300,17 @@ fn column<S: Lanes>(c: [&[f64; 4]; LANES]) -> Vec3<S> {
 }
 
 /// The same 3 × 3 matrix (three padded columns) of four elements, column by column.
+/// Written out rather than with `array::map`: its closure is not inlined into the
+/// AVX2 copy of the kernel, so it would be compiled without AVX and call every
+/// intrinsic out of line (measured: a quarter of the kernel's time).
 #[inline(always)]
 fn columns<S: Lanes>(m: [&super::Columns; LANES]) -> [Vec3<S>; 3] {
-    [0, 1, 2].map(|col| column::<S>(m.map(|m| &m[col])))
+    let [a, b, c, d] = m;
+    [
+        column::<S>([&a[0], &b[0], &c[0], &d[0]]),
+        column::<S>([&a[1], &b[1], &c[1], &d[1]]),
+        column::<S>([&a[2], &b[2], &c[2], &d[2]]),
+    ]
 }
 
 /// One value per element as a lane vector.
@@ -696,7 +704,7 @@ fn kernel4<L: SolidLaw, S: Lanes>(
     };
     let critical_dt = S::mul(S::div(length, c), viscous_reduction);
     // The element eigenvalue bound: S = F⁻ᵀ G F⁻¹, its upper triangle.
-    let gram = columns::<S>([h0, h1, h2, h3].map(|h| &h.gradient_gram));
+    let gram = columns::<S>([&h0.gradient_gram, &h1.gradient_gram, &h2.gradient_gram, &h3.gradient_gram]);
     let a = [
         mul_vec::<S>(&f_inv_t, &gram[0]),
         mul_vec::<S>(&f_inv_t, &gram[1]),
@@ -790,7 +798,12 @@ fn kernel4<L: SolidLaw, S: Lanes>(
     // 6. Hourglass: modal amplitudes in the co-rotated box frame.
     let mut hourglass_energy = [0.0; LANES];
     if on_bits != 0 {
-        let axes = columns::<S>([h0, h1, h2, h3].map(|h| &h.reference_axes));
+        let axes = columns::<S>([
+            &h0.reference_axes,
+            &h1.reference_axes,
+            &h2.reference_axes,
+            &h3.reference_axes,
+        ]);
         let frame = [
             mul_vec::<S>(&rotation, &axes[0]),
             mul_vec::<S>(&rotation, &axes[1]),
