@@ -561,7 +561,7 @@ impl Simulation {
         // Solids with a viscous material evaluate Δt_{n−½} after their committed state.
         add_solid_forces(
             &mut e.solids,
-            &mut e.solid_gather,
+            &mut e.solid_forces,
             &at,
             self.dt_prev,
             &mut self.forces,

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 
 use crate::fe::assembly::{Elements, NodeTally, Slot};
 use crate::fe::elements::beam::Beam;
-use crate::fe::elements::hex8::{to_nodal, Hex8, HourglassControl};
+use crate::fe::elements::hex8::{to_nodal, Hex8, Hex8Forces, HourglassControl};
 use crate::fe::elements::muscle::{LawConstants, MuscleGeometry, MuscleState};
 use crate::fe::elements::spring::Discrete;
 use crate::fe::error::SimError;
@@ -232,7 +232,12 @@ fn solid(
         // Scaled once, from the element's stable step in the reference configuration
         // (an evaluation with Δt = 0 leaves a viscous state unchanged).
         let (rest, _) = solid
-            .evaluate(&to_nodal(&reference), &[[0.0; 8]; 3], 0.0)
+            .evaluate(
+                &to_nodal(&reference),
+                &[[0.0; 8]; 3],
+                0.0,
+                &mut Hex8Forces::default(),
+            )
             .map_err(|e| SimError::invalid(format!("elements[{i}]"), e.to_string()))?;
         solid.mass_factor =
             mass_scaling_factor(target, model.control.safety_factor, rest.critical_dt_bound);

@@ -17,7 +17,7 @@ use crate::fe::error::SimError;
 use crate::fe::forces::beam::BeamElement;
 use crate::fe::forces::discrete::DiscreteElement;
 use crate::fe::forces::muscle::Muscle;
-use crate::fe::forces::solid::{Solid, SolidGather};
+use crate::fe::forces::solid::{Solid, SolidForceBuffers};
 use crate::fe::forces::PointRef;
 use crate::fe::joints::{JointKind, JointState, SpringLaw};
 use crate::fe::model::{Joint, Load, Model};
@@ -60,8 +60,8 @@ pub(crate) struct Elements {
     pub beams: Vec<BeamElement>,
     /// `slots[e]`: where model element e is.
     pub slots: Vec<Slot>,
-    /// Which solids' corners each node gathers forces from.
-    pub solid_gather: SolidGather,
+    /// The solids' nodal forces of the chunks being evaluated.
+    pub solid_forces: SolidForceBuffers,
 }
 
 /// Everything `Simulation::new` needs from the model, at t = 0.

@@ -26,11 +26,13 @@ pub(crate) mod muscle;
 pub(crate) mod solid;
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use crate::fe::assembly::Nodes;
 use crate::fe::elements::muscle::PathPoint;
 use crate::fe::energy::{Category, CATEGORIES};
 use crate::fe::rigid::{Body, Wrench};
+use crate::fe::step::update::{NODE_CHUNK, PARALLEL_MIN_NODES};
 
 type V3 = Vector3<f64>;
 
@@ -90,8 +92,15 @@ impl Forces {
         }
     }
     pub(crate) fn clear(&mut self) {
-        for c in &mut self.nodal {
-            c.iter_mut().for_each(|f| *f = V3::zeros());
+        // In parallel for a big mesh (a serial section of every step otherwise:
+        // five categories of 24 bytes per node), in one parallel loop.
+        if self.nodal[0].len() >= PARALLEL_MIN_NODES {
+            self.nodal
+                .par_iter_mut()
+                .flat_map(|c| c.par_chunks_mut(NODE_CHUNK))
+                .for_each(|c| c.fill(V3::zeros()));
+        } else {
+            self.nodal.iter_mut().for_each(|c| c.fill(V3::zeros()));
         }
         self.body
             .iter_mut()

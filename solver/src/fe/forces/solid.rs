@@ -22,7 +22,6 @@ use crate::fe::elements::hex8::{
     batch_pays, cauchy_stress, prefetch, von_mises, Hex8, Hex8Error, Hex8Forces, Hex8Scalars,
     HourglassControl, Nodal, Nodes4, LANES,
 };
-use crate::fe::energy::Category;
 use crate::fe::error::SimError;
 use crate::fe::forces::{Forces, State};
 use crate::fe::materials::{
@@ -94,13 +93,9 @@ pub(crate) struct Solid {
     pub energy_density: f64,
     /// What the last evaluation gives the nodes (kept here so that the elements can
     /// be evaluated in parallel and their forces added in element order): its
-    /// stable step and dissipated energy, or why it failed. The forces are in
-    /// `forces`, written in place by the element.
+    /// stable step and dissipated energy, or why it failed. The forces go to a
+    /// buffer of the chunk being evaluated ([`SolidForceBuffers`]).
     pub evaluated: Result<Evaluated, Hex8Error>,
-    /// The element's internal forces f_int by part at the last evaluation (the
-    /// nodes receive −f: stress → internal, hourglass → hourglass, bulk viscosity →
-    /// damping), as structure of arrays.
-    pub forces: Hex8Forces,
 }
 
 /// One element's stable step and the energy its material dissipated over the step.
@@ -120,130 +115,36 @@ const STEP_FACTOR_TOLERANCE: f64 = 1e-9;
 /// per element (about a microsecond) does not pay for waking the thread pool.
 const PARALLEL_MIN_SOLIDS: usize = 256;
 
-/// Solids evaluated before their forces are added to the nodes: 512 × 600 bytes of
-/// forces stay in a core's L2 cache, and each chunk still splits into 16 parallel
-/// tasks of 32.
-const SCATTER_CHUNK: usize = 512;
+/// Solids evaluated before their forces are added to the nodes. Each chunk costs
+/// one fork–join, whose last task leaves the other cores idle for a moment: on
+/// 10 000 solids and two cores, chunks of 2048 gave speed-ups of 1.79–1.83
+/// against 1.74–1.81 for 512 (docs/benchmarks.md). Two chunks' forces
+/// (2 × 2048 × 584 bytes) stay in the L3 cache.
+const SCATTER_CHUNK: usize = 2048;
 
 /// Solids per parallel task of the element loop (a multiple of [`LANES`]).
 const SOLIDS_PER_TASK: usize = 32;
 
-/// Nodes per parallel task of the force gather.
-const GATHER_MIN_NODES: usize = 64;
-
-/// Which solid corners each node receives forces from, chunk by chunk of
-/// [`SCATTER_CHUNK`] solids, in element order: the incidence list (compressed
-/// rows, one per node a chunk touches) of the solids' connectivity. Built on the
-/// first evaluation and again whenever the number of solids or nodes changes (the
-/// connectivity of a solid never changes after assembly).
+/// The solids' nodal forces of the chunk of [`SCATTER_CHUNK`] solids being
+/// evaluated and of the one being added to the nodes (allocated on the first
+/// evaluation, reused). Kept apart from the solids so that they stay in the
+/// cache: written into each solid, a big mesh's forces would go to memory and
+/// back every step.
 #[derive(Clone, Debug, Default)]
-pub(crate) struct SolidGather {
-    /// The solid and node counts it was built for.
-    solids: usize,
-    nodes: usize,
-    chunks: Vec<ChunkGather>,
-    /// The forces of a chunk's solids corner by corner, `[8 e + i]` for corner i
-    /// of its solid e: internal, damping (zero unless compressing), hourglass.
-    /// Written by each solid right after its evaluation (while they are in its
-    /// core's cache), so that the gather reads 72 contiguous bytes per corner
-    /// instead of nine values 64 bytes apart.
-    corners: Vec<[V3; 3]>,
-    /// The new nodal forces of a chunk's nodes (internal, damping, hourglass),
-    /// before they are stored.
-    scratch: Vec<[V3; 3]>,
+pub(crate) struct SolidForceBuffers {
+    chunks: [Vec<Hex8Forces>; 2],
 }
 
-/// One chunk's incidence.
-#[derive(Clone, Debug, Default)]
-struct ChunkGather {
-    /// The nodes the chunk's solids touch, ascending.
-    nodes: Vec<u32>,
-    /// `nodes[n]`'s corners are `corners[start[n]..start[n + 1]]`.
-    start: Vec<u32>,
-    /// 8 e + i for corner i of the chunk's solid e, ascending in e.
-    corners: Vec<u32>,
-}
-
-impl SolidGather {
-    /// The incidence of `solids` on `nodes` nodes.
-    fn new(solids: &[Solid], nodes: usize) -> SolidGather {
-        let mut chunks = Vec::new();
-        let mut widest = 0;
-        for chunk in solids.chunks(SCATTER_CHUNK) {
-            let mut all: Vec<(u32, u32)> = Vec::with_capacity(8 * chunk.len());
-            for (e, solid) in chunk.iter().enumerate() {
-                for (i, &k) in solid.nodes.iter().enumerate() {
-                    all.push((k as u32, (8 * e + i) as u32));
-                }
+impl SolidForceBuffers {
+    /// Two buffers of `len` forces each.
+    fn two(&mut self, len: usize) -> (&mut [Hex8Forces], &mut [Hex8Forces]) {
+        for chunk in &mut self.chunks {
+            if chunk.len() < len {
+                chunk.resize(len, Hex8Forces::default());
             }
-            // Stable: each node's corners stay in element order.
-            all.sort_by_key(|&(k, _)| k);
-            let mut g = ChunkGather::default();
-            for (n, &(k, corner)) in all.iter().enumerate() {
-                if g.nodes.last() != Some(&k) {
-                    g.nodes.push(k);
-                    g.start.push(n as u32);
-                }
-                g.corners.push(corner);
-            }
-            g.start.push(all.len() as u32);
-            widest = widest.max(g.nodes.len());
-            chunks.push(g);
         }
-        SolidGather {
-            solids: solids.len(),
-            nodes,
-            chunks,
-            corners: vec![[V3::zeros(); 3]; 8 * SCATTER_CHUNK.min(solids.len())],
-            scratch: vec![[V3::zeros(); 3]; widest],
-        }
-    }
-
-    /// Builds the incidence if it is not that of `solids` on `nodes` nodes.
-    fn update(&mut self, solids: &[Solid], nodes: usize) {
-        if self.solids != solids.len() || self.nodes != nodes {
-            *self = SolidGather::new(solids, nodes);
-        }
-    }
-
-    /// Subtracts the forces of chunk `c` of the solids from their nodes, node by
-    /// node in parallel: each node takes its solids' forces in
-    /// element order, the order in which adding them solid by solid would, so the
-    /// sums are the same bits on any number of threads. The new values go to a
-    /// scratch row per node first and are then stored.
-    fn subtract(&mut self, c: usize, forces: &mut Forces) {
-        const _: () = assert!(
-            Category::Internal as usize == 0
-                && Category::Damping as usize == 1
-                && Category::Hourglass as usize == 2
-        );
-        let g = &self.chunks[c];
-        let corners = &self.corners;
-        let scratch = &mut self.scratch[..g.nodes.len()];
-        let [internal, damping, hourglass, ..] = &mut forces.nodal;
-        let (i_all, d_all, h_all) = (&internal[..], &damping[..], &hourglass[..]);
-        let one = |(n, out): (usize, &mut [V3; 3])| {
-            let k = g.nodes[n] as usize;
-            let (mut internal, mut damping, mut hourglass) = (i_all[k], d_all[k], h_all[k]);
-            let range = g.start[n] as usize..g.start[n + 1] as usize;
-            for &corner in &g.corners[range] {
-                let [f_internal, f_damping, f_hourglass] = &corners[corner as usize];
-                internal -= f_internal;
-                // Zero unless compressing, and subtracting zero changes no sum.
-                damping -= f_damping;
-                hourglass -= f_hourglass;
-            }
-            *out = [internal, damping, hourglass];
-        };
-        scratch
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(GATHER_MIN_NODES)
-            .for_each(one);
-        for (&k, [i, d, h]) in g.nodes.iter().zip(scratch.iter()) {
-            let k = k as usize;
-            (internal[k], damping[k], hourglass[k]) = (*i, *d, *h);
-        }
+        let [a, b] = &mut self.chunks;
+        (&mut a[..len], &mut b[..len])
     }
 }
 
@@ -300,7 +201,6 @@ impl Solid {
             deformation_gradient: Matrix3::identity(),
             energy_density: 0.0,
             evaluated: Ok(Evaluated::default()),
-            forces: Hex8Forces::default(),
         }
     }
 
@@ -316,15 +216,17 @@ impl Solid {
 
     /// Evaluates the element at nodal positions `x` and velocities `v`, `dt` after
     /// the committed viscous state (ignored by an elastic material), writing the
-    /// nodal forces into `self.forces`; returns the rest of the response and the
-    /// energy the material dissipated over `dt` [J].
+    /// element's internal forces f_int by part into `forces` (the nodes receive
+    /// −f: stress → internal, hourglass → hourglass, bulk viscosity → damping);
+    /// returns the rest of the response and the energy the material dissipated
+    /// over `dt` [J].
     pub(crate) fn evaluate(
         &mut self,
         x: &Nodal,
         v: &Nodal,
         dt: f64,
+        forces: &mut Hex8Forces,
     ) -> Result<(Hex8Scalars, f64), Hex8Error> {
-        let forces = &mut self.forces;
         match &mut self.material {
             SolidMaterial::NeoHookean(law) => {
                 let r = self.hex.evaluate(x, v, law, &self.hourglass, forces)?;
@@ -357,83 +259,82 @@ impl Solid {
 /// the energy their dashpots dissipated over it goes to `forces.solid_dissipation`.
 pub(crate) fn add_solid_forces(
     solids: &mut [Solid],
-    gather: &mut SolidGather,
+    buffers: &mut SolidForceBuffers,
     at: &State,
     dt: f64,
     forces: &mut Forces,
     stable: &mut StableStep,
 ) -> Result<(), SimError> {
-    // Each element is evaluated on its own (on every core for a big mesh); then, in
-    // element order on this thread, the errors, dissipation and stable steps; then
-    // each node gathers its elements' forces in element order (on every core): the
-    // sums are the same bits whatever the number of threads. Done a chunk at a
-    // time, so that the forces are added while they are still in the cache (an
-    // element's are 600 bytes; a whole mesh's would be read back from memory).
+    // A chunk of solids at a time: its elements are evaluated (on every core for
+    // a big mesh), then, on one thread and in element order, their errors,
+    // dissipation and stable steps are accounted and their forces subtracted from
+    // the nodes. Every node thus sums its elements' forces in element order, the
+    // same bits whatever the number of threads. On more than one thread the
+    // chunks are pipelined: while chunk c is evaluated on the other cores, the
+    // thread that adds takes chunk c − 1 (its forces are in the other buffer),
+    // so the adding is not a serial section, and each chunk costs one fork–join.
     // The solids go to the element kernel in groups of `LANES` (the batch kernel
     // for a group of Neo-Hookean solids, the same bits as one at a time).
-    let parallel = solids.len() >= PARALLEL_MIN_SOLIDS;
-    let evaluate = |solids: &mut [Solid]| {
-        let one = |task: &mut [Solid]| evaluate_task(task, at, dt);
-        if parallel {
-            solids.par_chunks_mut(SOLIDS_PER_TASK).for_each(one);
-        } else {
-            one(solids);
-        }
-    };
-    // On one thread the forces are added solid by solid (the same order of
-    // subtractions per node as the gather, so the same bits, without its copies).
-    let gathered = parallel && rayon::current_num_threads() > 1;
-    if !gathered {
-        let mut start = 0;
-        while start < solids.len() {
-            let end = (start + SCATTER_CHUNK).min(solids.len());
-            evaluate(&mut solids[start..end]);
-            for solid in &solids[start..end] {
-                if let Err(e) = account(solid, at, forces, stable) {
-                    evaluate(&mut solids[end..]);
-                    return Err(e);
-                }
-                scatter_subtract(solid, forces);
-            }
-            start = end;
-        }
+    if solids.is_empty() {
         return Ok(());
     }
-    gather.update(solids, at.nodes.x.len());
-    let mut start = 0;
-    for c in 0..gather.chunks.len() {
-        let end = (start + SCATTER_CHUNK).min(solids.len());
-        let corners = &mut gather.corners[..8 * (end - start)];
-        let one = |(task, corners): (&mut [Solid], &mut [[V3; 3]])| {
-            evaluate_task(task, at, dt);
-            for (solid, corners) in task.iter().zip(corners.chunks_mut(8)) {
-                solid.forces_by_corner(corners);
-            }
-        };
-        {
-            solids[start..end]
+    let n = solids.len();
+    let parallel = n >= PARALLEL_MIN_SOLIDS && rayon::current_num_threads() > 1;
+    let (mut current, mut previous) = buffers.two(SCATTER_CHUNK.min(n));
+    let evaluate = |solids: &mut [Solid], buffer: &mut [Hex8Forces]| {
+        if parallel {
+            solids
                 .par_chunks_mut(SOLIDS_PER_TASK)
-                .zip(corners.par_chunks_mut(8 * SOLIDS_PER_TASK))
-                .for_each(one);
+                .zip(buffer.par_chunks_mut(SOLIDS_PER_TASK))
+                .for_each(|(solids, buffer)| evaluate_task(solids, buffer, at, dt));
+        } else {
+            evaluate_task(solids, buffer, at, dt);
         }
-        for solid in &solids[start..end] {
-            if let Err(e) = account(solid, at, forces, stable) {
-                // Every element still reports its state at x_n, as when all were
-                // evaluated before any was added.
-                evaluate(&mut solids[end..]);
-                return Err(e);
+    };
+    let add =
+        |solids: &[Solid], buffer: &[Hex8Forces], forces: &mut Forces, stable: &mut StableStep| {
+            solids.iter().zip(buffer).try_for_each(|(solid, f)| {
+                account(solid, at, forces, stable)?;
+                scatter_subtract(solid, f, forces);
+                Ok(())
+            })
+        };
+    // `start..end`: the chunk to evaluate; `added..start`: evaluated, not added.
+    let (mut added, mut start) = (0, 0);
+    while added < n {
+        let end = (start + SCATTER_CHUNK).min(n);
+        let (done, rest) = solids.split_at_mut(start);
+        let (waiting, next) = (&done[added..], &mut rest[..end - start]);
+        let buffer = &mut current[..next.len()];
+        let result = if !parallel {
+            // One thread: evaluate, then add, chunk by chunk.
+            evaluate(next, buffer);
+            add(next, buffer, forces, stable)
+        } else {
+            let waiting_forces = &previous[..waiting.len()];
+            rayon::join(
+                || add(waiting, waiting_forces, forces, stable),
+                || evaluate(next, buffer),
+            )
+            .0
+        };
+        if let Err(e) = result {
+            // Every element still reports its state at x_n, as when all were
+            // evaluated before any was added.
+            for rest in solids[end..].chunks_mut(SCATTER_CHUNK) {
+                evaluate(rest, &mut current[..rest.len()]);
             }
+            return Err(e);
         }
-        gather.subtract(c, forces);
-        start = end;
+        (added, start) = if parallel { (start, end) } else { (end, end) };
+        std::mem::swap(&mut current, &mut previous);
     }
     Ok(())
 }
 
-/// The nodes receive −f of a solid's nodal forces, solid by solid (one thread).
+/// The nodes receive −f of a solid's nodal forces `f`.
 #[inline]
-fn scatter_subtract(solid: &Solid, forces: &mut Forces) {
-    let f = &solid.forces;
+fn scatter_subtract(solid: &Solid, f: &Hex8Forces, forces: &mut Forces) {
     let [internal, damping, hourglass, ..] = &mut forces.nodal;
     for (i, &k) in solid.nodes.iter().enumerate() {
         internal[k] -= V3::new(f.stress[0][i], f.stress[1][i], f.stress[2][i]);
@@ -476,35 +377,15 @@ fn account(
 }
 
 impl Solid {
-    /// The last evaluation's forces corner by corner into `corners` (eight):
-    /// internal, damping (zero unless compressing), hourglass.
-    #[inline]
-    fn forces_by_corner(&self, corners: &mut [[V3; 3]]) {
-        let f = &self.forces;
-        for (i, c) in corners.iter_mut().enumerate() {
-            let b = &f.bulk_viscosity;
-            let damping = if f.compressing {
-                V3::new(b[0][i], b[1][i], b[2][i])
-            } else {
-                V3::zeros()
-            };
-            *c = [
-                V3::new(f.stress[0][i], f.stress[1][i], f.stress[2][i]),
-                damping,
-                V3::new(f.hourglass[0][i], f.hourglass[1][i], f.hourglass[2][i]),
-            ];
-        }
-    }
-
     /// Evaluates the element at the state `at` (`dt` after its committed viscous
     /// state) and keeps the result in `evaluated` and the state fields; the error,
     /// if any, is turned into the engine's (naming element and time) by the caller.
-    fn evaluate_at(&mut self, at: &State, dt: f64) {
+    fn evaluate_at(&mut self, at: &State, dt: f64, forces: &mut Hex8Forces) {
         let (xs, vs) = (
             gather(&at.nodes.x, &self.nodes),
             gather(&at.nodes.v, &self.nodes),
         );
-        let r = self.evaluate(&xs, &vs, dt);
+        let r = self.evaluate(&xs, &vs, dt, forces);
         self.record(r);
     }
 
@@ -513,7 +394,6 @@ impl Solid {
     #[inline]
     fn prefetch(&self) {
         self.hex.prefetch();
-        prefetch(&self.forces);
         prefetch(&self.nodes);
         prefetch(&self.material);
     }
@@ -523,13 +403,7 @@ impl Solid {
     #[inline]
     fn batch_parts(&mut self) -> Option<BatchParts<'_>> {
         match &mut self.material {
-            SolidMaterial::NeoHookean(law) => Some((
-                &self.hex,
-                law,
-                &self.hourglass,
-                &mut self.forces,
-                &self.nodes,
-            )),
+            SolidMaterial::NeoHookean(law) => Some((&self.hex, law, &self.hourglass, &self.nodes)),
             SolidMaterial::OgdenProny(_) => None,
         }
     }
@@ -559,30 +433,33 @@ impl Solid {
     }
 }
 
-/// A Neo-Hookean solid's element, law, hourglass control, forces and nodes, borrowed
+/// A Neo-Hookean solid's element, law, hourglass control and nodes, borrowed
 /// apart for the batch kernel.
 type BatchParts<'a> = (
     &'a Hex8,
     &'a mut NeoHookeanLaw,
     &'a HourglassControl,
-    &'a mut Hex8Forces,
     &'a [usize; 8],
 );
 
-/// Evaluates `solids` in order (as [`Solid::evaluate_at`] each), [`LANES`] at a
-/// time ([`evaluate_group_at`]), asking the processor for the next group's data
-/// while one is evaluated: a solid is about 2 kB, a big mesh's do not stay in the
-/// cache from step to step, and the batch kernel is fast enough to wait for them
-/// (measured: docs/benchmarks.md).
-fn evaluate_task(solids: &mut [Solid], at: &State, dt: f64) {
-    let mut rest = solids;
+/// Evaluates `solids` in order (as [`Solid::evaluate_at`] each, their forces
+/// into `forces`, one per solid), [`LANES`] at a time ([`evaluate_group_at`]),
+/// asking the processor for the next group's data while one is evaluated: a
+/// solid is about 1.5 kB, a big mesh's do not stay in the cache from step to
+/// step, and the batch kernel is fast enough to wait for them (measured:
+/// docs/benchmarks.md).
+fn evaluate_task(solids: &mut [Solid], forces: &mut [Hex8Forces], at: &State, dt: f64) {
+    debug_assert_eq!(solids.len(), forces.len());
+    let (mut rest, mut rest_forces) = (solids, forces);
     while !rest.is_empty() {
-        let (group, tail) = rest.split_at_mut(LANES.min(rest.len()));
+        let take = LANES.min(rest.len());
+        let (group, tail) = rest.split_at_mut(take);
+        let (group_forces, tail_forces) = rest_forces.split_at_mut(take);
         for next in tail.iter().take(LANES) {
             next.prefetch();
         }
-        evaluate_group_at(group, at, dt);
-        rest = tail;
+        evaluate_group_at(group, group_forces, at, dt);
+        (rest, rest_forces) = (tail, tail_forces);
     }
 }
 
@@ -594,25 +471,28 @@ fn evaluate_task(solids: &mut [Solid], at: &State, dt: f64) {
 /// a time. The results are the same bits either way (`hex8/batch.rs`). The
 /// Ogden–Prony law costs several times the element kernel, so batching its
 /// solids would gain little.
-fn evaluate_group_at(group: &mut [Solid], at: &State, dt: f64) {
-    if let Ok(four) = <&mut [Solid; LANES]>::try_from(&mut *group) {
+fn evaluate_group_at(group: &mut [Solid], forces: &mut [Hex8Forces], at: &State, dt: f64) {
+    if let (Ok(four), Ok(four_forces)) = (
+        <&mut [Solid; LANES]>::try_from(&mut *group),
+        <&mut [Hex8Forces; LANES]>::try_from(&mut *forces),
+    ) {
         if batch_pays()
             && four
                 .iter()
                 .all(|s| matches!(s.material, SolidMaterial::NeoHookean(_)))
         {
-            evaluate4_at(four, at);
+            evaluate4_at(four, four_forces, at);
             return;
         }
     }
-    for solid in group {
-        solid.evaluate_at(at, dt);
+    for (solid, forces) in group.iter_mut().zip(forces) {
+        solid.evaluate_at(at, dt, forces);
     }
 }
 
 /// Four Neo-Hookean solids by the batch kernel (which gathers their nodes).
 #[inline]
-fn evaluate4_at(four: &mut [Solid; LANES], at: &State) {
+fn evaluate4_at(four: &mut [Solid; LANES], forces: &mut [Hex8Forces; LANES], at: &State) {
     let [a, b, c, d] = four;
     let (Some(a), Some(b), Some(c), Some(d)) = (
         a.batch_parts(),
@@ -627,13 +507,13 @@ fn evaluate4_at(four: &mut [Solid; LANES], at: &State) {
     let errors = Hex8::evaluate4(
         [a.0, b.0, c.0, d.0],
         Nodes4::Gather {
-            nodes: [a.4, b.4, c.4, d.4],
+            nodes: [a.3, b.3, c.3, d.3],
             x: &at.nodes.x,
             v: &at.nodes.v,
         },
         [a.1, b.1, c.1, d.1],
         [a.2, b.2, c.2, d.2],
-        [a.3, b.3, c.3, d.3],
+        forces.each_mut(),
         [o0, o1, o2, o3],
     );
     for ((solid, r), out) in four.iter_mut().zip(errors).zip(&out) {
@@ -672,6 +552,7 @@ mod tests {
     use super::*;
     use crate::fe::assembly::Nodes;
     use crate::fe::elements::hex8::to_nodal;
+    use crate::fe::energy::Category;
     use crate::fe::materials::NeoHookean;
     use crate::fe::mesh;
     use crate::fe::test_models::{evaluate_term, free_nodes, unit_cube};
@@ -710,7 +591,7 @@ mod tests {
         let (forces, stable) = evaluate_term(&nodes, &[], time, |at, forces, stable| {
             add_solid_forces(
                 &mut solids,
-                &mut SolidGather::default(),
+                &mut SolidForceBuffers::default(),
                 at,
                 0.0,
                 forces,
@@ -820,7 +701,12 @@ mod tests {
         let reference: [V3; 8] = solid.nodes.map(|k| x[k]);
         let mut probe = solid.clone();
         let (rest, _) = probe
-            .evaluate(&to_nodal(&reference), &[[0.0; 8]; 3], 0.0)
+            .evaluate(
+                &to_nodal(&reference),
+                &[[0.0; 8]; 3],
+                0.0,
+                &mut Hex8Forces::default(),
+            )
             .unwrap();
         let bound = rest.critical_dt_bound;
         let (_, _, stable) = evaluate(solid, &x, 0.0).unwrap();
@@ -891,16 +777,27 @@ mod tests {
         (solids, nodes)
     }
 
-    /// Every float a solid keeps of its last evaluation, as bits.
-    fn evaluation_bits(s: &Solid) -> (Vec<u64>, bool, Result<(u64, u64), Hex8Error>) {
-        let f = &s.forces;
-        let mut b: Vec<f64> = [f.stress, f.hourglass, f.bulk_viscosity]
+    /// Every float of a solid's last evaluation, its forces `f` and what the
+    /// solid keeps ([`solid_bits`]), as bits.
+    fn evaluation_bits(s: &Solid, f: &Hex8Forces) -> (Vec<u64>, bool, SolidBits) {
+        let b: Vec<f64> = [f.stress, f.hourglass, f.bulk_viscosity]
             .iter()
             .flatten()
             .flatten()
             .copied()
             .collect();
-        b.extend(s.stress.iter());
+        (
+            b.into_iter().map(f64::to_bits).collect(),
+            f.compressing,
+            solid_bits(s),
+        )
+    }
+
+    type SolidBits = (Vec<u64>, Result<(u64, u64), Hex8Error>);
+
+    /// Every float a solid keeps of its last evaluation, as bits.
+    fn solid_bits(s: &Solid) -> SolidBits {
+        let mut b: Vec<f64> = s.stress.iter().copied().collect();
         b.extend(s.deformation_gradient.iter());
         b.extend([s.volume_ratio, s.energy_density]);
         if let SolidMaterial::OgdenProny(viscous) = &s.material {
@@ -910,11 +807,7 @@ mod tests {
             .evaluated
             .clone()
             .map(|e| (e.dt.to_bits(), e.dissipated.to_bits()));
-        (
-            b.into_iter().map(f64::to_bits).collect(),
-            f.compressing,
-            evaluated,
-        )
+        (b.into_iter().map(f64::to_bits).collect(), evaluated)
     }
 
     #[test]
@@ -926,15 +819,21 @@ mod tests {
         let dt = 1e-4;
         evaluate_term(&nodes, &[], 0.0, |at, _, _| {
             let mut grouped = solids.clone();
-            evaluate_task(&mut grouped, at, dt);
+            let mut grouped_forces = vec![Hex8Forces::default(); solids.len()];
+            evaluate_task(&mut grouped, &mut grouped_forces, at, dt);
             let mut single = solids.clone();
-            for solid in &mut single {
-                solid.evaluate_at(at, dt);
+            let mut single_forces = vec![Hex8Forces::default(); solids.len()];
+            for (solid, f) in single.iter_mut().zip(&mut single_forces) {
+                solid.evaluate_at(at, dt, f);
             }
-            for (a, b) in grouped.iter().zip(&single) {
+            let (grouped, single) = (
+                grouped.iter().zip(&grouped_forces),
+                single.iter().zip(&single_forces),
+            );
+            for ((a, fa), (b, fb)) in grouped.zip(single) {
                 assert_eq!(
-                    evaluation_bits(a),
-                    evaluation_bits(b),
+                    evaluation_bits(a, fa),
+                    evaluation_bits(b, fb),
                     "solid {}",
                     a.element
                 );
@@ -970,7 +869,7 @@ mod tests {
         }
         let mut probe = solids[2].clone();
         evaluate_term(&nodes, &[], 0.5, |at, _, _| {
-            probe.evaluate_at(at, 0.0);
+            probe.evaluate_at(at, 0.0, &mut Hex8Forces::default());
             Ok(())
         })
         .unwrap();
@@ -980,9 +879,9 @@ mod tests {
                 probe.evaluated
             );
         };
-        let mut gather = SolidGather::default();
+        let mut buffers = SolidForceBuffers::default();
         let err = evaluate_term(&nodes, &[], 0.5, |at, forces, stable| {
-            add_solid_forces(&mut solids, &mut gather, at, 0.0, forces, stable)
+            add_solid_forces(&mut solids, &mut buffers, at, 0.0, forces, stable)
         })
         .unwrap_err();
         assert!(
@@ -993,5 +892,71 @@ mod tests {
             ),
             "{err:?}"
         );
+    }
+
+    #[test]
+    fn a_pipelined_mesh_fails_at_its_first_inverted_solid_with_every_solid_evaluated() {
+        // More than two chunks of solids: on two threads chunk c is evaluated
+        // while c − 1 is added. Two solids pushed inside out, in the second and
+        // the third chunk: the error names the first (found while the third chunk
+        // was being evaluated). Independent values: every solid as evaluated on
+        // its own at the same state (so each reports its state at x_n, even
+        // those after the error), and the forces added before the error as on one
+        // thread (the same solids, in the same order).
+        let n = 2 * SCATTER_CHUNK + 100;
+        let (solids, mut nodes) = row_of_solids(n);
+        let (first, second) = (SCATTER_CHUNK + 10, 2 * SCATTER_CHUNK + 50);
+        for e in [first, second] {
+            // Its far face (ξ = +1) pulled back through its near one (x = e).
+            for i in [1, 2, 5, 6] {
+                nodes.x[solids[e].nodes[i]].x = e as f64 - 0.5;
+            }
+        }
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut solids = solids.clone();
+            let mut kept = None;
+            pool.install(|| {
+                evaluate_term(&nodes, &[], 0.5, |at, forces, stable| {
+                    let mut buffers = SolidForceBuffers::default();
+                    let r = add_solid_forces(&mut solids, &mut buffers, at, 1e-4, forces, stable);
+                    kept = Some((r, forces.nodal[..3].to_vec()));
+                    Ok(())
+                })
+                .unwrap()
+            });
+            let (r, nodal) = kept.unwrap();
+            (solids, r, nodal)
+        };
+        let (one, one_result, one_nodal) = run(1);
+        let (two, two_result, two_nodal) = run(2);
+        for r in [&one_result, &two_result] {
+            assert!(
+                matches!(r, Err(SimError::InvertedElement { element, .. }) if *element == first),
+                "{r:?}"
+            );
+        }
+        let bits = |v: &[Vec<V3>]| -> Vec<u64> {
+            v.iter()
+                .flatten()
+                .flat_map(|p| p.iter().map(|c| c.to_bits()))
+                .collect()
+        };
+        assert_eq!(bits(&one_nodal), bits(&two_nodal));
+        assert!(one_nodal[0].iter().any(|f| f.norm() > 0.0));
+        evaluate_term(&nodes, &[], 0.5, |at, _, _| {
+            for (e, (a, b)) in one.iter().zip(&two).enumerate() {
+                let mut alone = solids[e].clone();
+                alone.evaluate_at(at, 1e-4, &mut Hex8Forces::default());
+                assert_eq!(solid_bits(a), solid_bits(&alone), "solid {e}, one thread");
+                assert_eq!(solid_bits(b), solid_bits(&alone), "solid {e}, two threads");
+            }
+            Ok(())
+        })
+        .unwrap();
+        assert!(two[second].evaluated.is_err() && two[n - 1].volume_ratio != 1.0);
     }
 }

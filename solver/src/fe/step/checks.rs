@@ -2,10 +2,16 @@
 //! (docs/fe-engine.md §7): a non-finite node or body state, an energy drift beyond
 //! the threshold, or a velocity-jump energy beyond the energy scale (a blow-up).
 
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
 use crate::fe::assembly::Nodes;
 use crate::fe::energy::Energies;
 use crate::fe::error::SimError;
 use crate::fe::rigid::Body;
+use crate::fe::step::update::{NODE_CHUNK, PARALLEL_MIN_NODES};
+
+type V3 = Vector3<f64>;
 
 /// Steps during which the energy drift is reported but does not stop the run.
 ///
@@ -27,13 +33,26 @@ pub(crate) fn check_finite(time: f64, nodes: &Nodes, bodies: &[Body]) -> Result<
         let parts: Vec<String> = v.iter().map(|c| format!("{c:e}")).collect();
         format!("[{}]", parts.join(", "))
     };
-    for k in 0..nodes.x.len() {
-        for (name, v) in [("position", &nodes.x[k]), ("velocity", &nodes.v[k])] {
-            if bad(v.as_slice()) {
-                return Err(SimError::NonFinite {
-                    time,
-                    what: format!("node {k} {name} = {}", show(v.as_slice())),
-                });
+    // The common case, every value finite, is checked first on every core for a
+    // big mesh (a serial section of every step otherwise); the search for the
+    // first bad node, below, only runs when there is one.
+    let finite = |p: &V3| p.iter().all(|c| c.is_finite());
+    let all_finite = if nodes.x.len() >= PARALLEL_MIN_NODES {
+        (nodes.x.par_chunks(NODE_CHUNK))
+            .zip(nodes.v.par_chunks(NODE_CHUNK))
+            .all(|(x, v)| x.iter().chain(v).all(finite))
+    } else {
+        nodes.x.iter().chain(&nodes.v).all(finite)
+    };
+    if !all_finite {
+        for k in 0..nodes.x.len() {
+            for (name, v) in [("position", &nodes.x[k]), ("velocity", &nodes.v[k])] {
+                if bad(v.as_slice()) {
+                    return Err(SimError::NonFinite {
+                        time,
+                        what: format!("node {k} {name} = {}", show(v.as_slice())),
+                    });
+                }
             }
         }
     }
@@ -116,6 +135,34 @@ mod tests {
                 assert_eq!(what, "node 3 position = [0e0, NaN, 0e0]");
             }
             other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn in_a_big_mesh_the_first_bad_node_is_named_on_any_number_of_threads() {
+        // Past `PARALLEL_MIN_NODES` the check runs in parallel chunks: two bad
+        // nodes in different chunks, the lower-numbered one (a velocity) is named,
+        // on one thread and on three.
+        let n = PARALLEL_MIN_NODES + 3 * NODE_CHUNK;
+        let mut nodes = free_nodes(&vec![(V3::zeros(), 1.0); n]);
+        let check = |nodes: &Nodes, threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| check_finite(1.0, nodes, &[]))
+        };
+        assert!(check(&nodes, 3).is_ok());
+        let (first, second) = (NODE_CHUNK + 7, n - 1);
+        nodes.x[second].z = f64::INFINITY;
+        nodes.v[first].x = f64::NAN;
+        for threads in [1, 3] {
+            match check(&nodes, threads).unwrap_err() {
+                SimError::NonFinite { what, .. } => {
+                    assert_eq!(what, format!("node {first} velocity = [NaN, 0e0, 0e0]"))
+                }
+                other => panic!("{other:?}"),
+            }
         }
     }
 

@@ -20,11 +20,12 @@ type V3 = Vector3<f64>;
 /// many nodes and the chunks' sums added in order, so they are the same bits on any
 /// number of threads (and, for a model of at most this many nodes, those of one
 /// sum over all nodes).
-const NODE_CHUNK: usize = 1024;
+pub(crate) const NODE_CHUNK: usize = 1024;
 
-/// Below this many nodes the nodal update runs on the calling thread: the work per
-/// node (a few dozen operations) does not pay for waking the thread pool.
-const PARALLEL_MIN_NODES: usize = 4096;
+/// Below this many nodes the nodal update (and the other loops over all nodes:
+/// clearing the forces, the finiteness check) runs on the calling thread: the
+/// work per node (a few dozen operations) does not pay for waking the thread pool.
+pub(crate) const PARALLEL_MIN_NODES: usize = 4096;
 
 /// One chunk's share of the energy account.
 #[derive(Clone, Copy, Default)]

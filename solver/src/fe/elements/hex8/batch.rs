@@ -179,9 +179,8 @@ impl Hex8 {
     /// time of four `evaluate` calls (module docs; [`batch_pays`]). Any law: it is
     /// called per element, as by `evaluate`. No heap allocation.
     ///
-    /// As `evaluate`, compiled twice on x86-64 (for AVX2, whose four-wide vectors
-    /// are the lanes, and for the baseline), the copy chosen at run time; both
-    /// give the same bits.
+    /// Compiled up to three times (`KernelCopy`), the fastest copy the
+    /// processor can run chosen at run time; all give the same bits.
     #[inline]
     pub fn evaluate4<L: SolidLaw>(
         hexes: [&Hex8; LANES],
@@ -191,14 +190,91 @@ impl Hex8 {
         forces: [&mut Hex8Forces; LANES],
         out: [&mut Hex8Scalars; LANES],
     ) -> Errors4 {
+        KernelCopy::fastest().evaluate4(hexes, nodes, laws, hg, forces, out)
+    }
+}
+
+/// A copy of the batch kernel, by the instructions it is compiled for. Only
+/// `KernelCopy::available` and [`KernelCopy::fastest`] make one, so a copy in
+/// hand is one the processor can run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct KernelCopy(Isa);
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Isa {
+    /// The target's baseline (SSE2 on x86-64: a lane vector is two registers).
+    Baseline,
+    /// AVX2: a lane vector is one of 16 registers. No FMA, which would change
+    /// the bits.
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    /// The same AVX2 operations with AVX-512VL, whose encoding gives them 32
+    /// registers: the kernel keeps some 70 lane vectors live and spills fewer
+    /// (measured: about 10 % faster per element, docs/benchmarks.md). Only
+    /// built where the compiler accepts AVX-512 target features (Rust ≥ 1.89,
+    /// `build.rs`).
+    #[cfg(all(target_arch = "x86_64", avx512_kernels))]
+    Avx512,
+}
+
+impl KernelCopy {
+    /// Every copy this processor can run, the baseline first (the tests run
+    /// each).
+    #[cfg(test)]
+    pub(super) fn available() -> Vec<KernelCopy> {
+        let mut copies = vec![KernelCopy(Isa::Baseline)];
         #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the processor has AVX2 (checked on the line above).
-                return unsafe { evaluate4_avx2(hexes, nodes, laws, hg, forces, out) };
-            }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            copies.push(KernelCopy(Isa::Avx2));
         }
-        kernel4::<L, super::lanes::Portable>(hexes, nodes, laws, hg, forces, out)
+        #[cfg(all(target_arch = "x86_64", avx512_kernels))]
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            copies.push(KernelCopy(Isa::Avx512));
+        }
+        copies
+    }
+
+    /// The fastest copy this processor can run (the feature tests are cached by
+    /// the standard library: a load and a bit test each).
+    #[inline]
+    pub(super) fn fastest() -> KernelCopy {
+        #[cfg(all(target_arch = "x86_64", avx512_kernels))]
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            return KernelCopy(Isa::Avx512);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return KernelCopy(Isa::Avx2);
+        }
+        KernelCopy(Isa::Baseline)
+    }
+
+    /// [`Hex8::evaluate4`] by this copy.
+    #[inline]
+    pub(super) fn evaluate4<L: SolidLaw>(
+        self,
+        hexes: [&Hex8; LANES],
+        nodes: Nodes4<'_>,
+        laws: [&mut L; LANES],
+        hg: [&HourglassControl; LANES],
+        forces: [&mut Hex8Forces; LANES],
+        out: [&mut Hex8Scalars; LANES],
+    ) -> Errors4 {
+        match self.0 {
+            Isa::Baseline => {
+                kernel4::<L, super::lanes::Portable>(hexes, nodes, laws, hg, forces, out)
+            }
+            // SAFETY: a `KernelCopy` of this ISA exists only where the processor
+            // has it (`available`, `fastest`).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { evaluate4_avx2(hexes, nodes, laws, hg, forces, out) },
+            #[cfg(all(target_arch = "x86_64", avx512_kernels))]
+            Isa::Avx512 => unsafe { evaluate4_avx512(hexes, nodes, laws, hg, forces, out) },
+        }
     }
 }
 
@@ -263,6 +339,20 @@ pub fn batch_pays() -> bool {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn evaluate4_avx2<L: SolidLaw>(
+    hexes: [&Hex8; LANES],
+    nodes: Nodes4<'_>,
+    laws: [&mut L; LANES],
+    hg: [&HourglassControl; LANES],
+    forces: [&mut Hex8Forces; LANES],
+    out: [&mut Hex8Scalars; LANES],
+) -> Errors4 {
+    kernel4::<L, super::lanes::Avx2>(hexes, nodes, laws, hg, forces, out)
+}
+
+/// [`kernel4`] on the AVX2 lanes compiled with AVX-512VL ([`Isa::Avx512`]).
+#[cfg(all(target_arch = "x86_64", avx512_kernels))]
+#[target_feature(enable = "avx2,avx512f,avx512vl")]
+unsafe fn evaluate4_avx512<L: SolidLaw>(
     hexes: [&Hex8; LANES],
     nodes: Nodes4<'_>,
     laws: [&mut L; LANES],
@@ -704,7 +794,12 @@ fn kernel4<L: SolidLaw, S: Lanes>(
     };
     let critical_dt = S::mul(S::div(length, c), viscous_reduction);
     // The element eigenvalue bound: S = F⁻ᵀ G F⁻¹, its upper triangle.
-    let gram = columns::<S>([&h0.gradient_gram, &h1.gradient_gram, &h2.gradient_gram, &h3.gradient_gram]);
+    let gram = columns::<S>([
+        &h0.gradient_gram,
+        &h1.gradient_gram,
+        &h2.gradient_gram,
+        &h3.gradient_gram,
+    ]);
     let a = [
         mul_vec::<S>(&f_inv_t, &gram[0]),
         mul_vec::<S>(&f_inv_t, &gram[1]),
@@ -1082,8 +1177,8 @@ mod tests {
         )
     }
 
-    /// The batch (`evaluate4`: the AVX2 copy where the processor has it, and the
-    /// baseline copy) against `Hex8::evaluate` per element: the same bits.
+    /// The batch (`evaluate4` by every copy the processor can run: the baseline,
+    /// AVX2, AVX-512VL) against `Hex8::evaluate` per element: the same bits.
     fn check_neo_hookean(
         hexes: &[Hex8; LANES],
         xs: &[Nodal; LANES],
@@ -1116,7 +1211,9 @@ mod tests {
             })
         });
         let mut errors = None;
-        for (portable, gather) in [(false, false), (false, true), (true, false), (true, true)] {
+        let copies = KernelCopy::available();
+        let runs = copies.iter().flat_map(|&c| [(c, false), (c, true)]);
+        for (copy, gather) in runs {
             let nodes = if gather {
                 Nodes4::Gather {
                     nodes: [&numbers[0], &numbers[1], &numbers[2], &numbers[3]],
@@ -1133,25 +1230,19 @@ mod tests {
             let [f0, f1, f2, f3] = &mut f;
             let [s0, s1, s2, s3] = &mut s;
             let (laws, forces, out) = ([l0, l1, l2, l3], [f0, f1, f2, f3], [s0, s1, s2, s3]);
-            let r = if portable {
-                kernel4::<_, super::super::lanes::Portable>(
-                    hexes_ref, nodes, laws, hg_ref, forces, out,
-                )
-            } else {
-                Hex8::evaluate4(hexes_ref, nodes, laws, hg_ref, forces, out)
-            };
+            let r = copy.evaluate4(hexes_ref, nodes, laws, hg_ref, forces, out);
             for e in 0..LANES {
                 let (er, ef) = &expected[e];
                 assert_eq!(
                     lane_bits(&r[e], &s[e]),
                     result_bits(er),
-                    "{what}, lane {e}, portable {portable}, gather {gather}"
+                    "{what}, lane {e}, {copy:?}, gather {gather}"
                 );
                 if er.is_ok() {
                     assert_eq!(
                         force_bits(&f[e]),
                         force_bits(ef),
-                        "{what}, lane {e}, portable {portable}, gather {gather}: forces"
+                        "{what}, lane {e}, {copy:?}, gather {gather}: forces"
                     );
                 }
             }

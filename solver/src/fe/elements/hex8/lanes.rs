@@ -314,7 +314,7 @@ impl Lanes for Avx2 {
 
 /// Test helper: runs the generic function `$check::<U>()` with the portable unit
 /// and, where the processor has AVX2, with the AVX2 one in a function compiled for
-/// it (as the kernels run).
+/// it, and for AVX-512VL where it has that too (as the kernels run).
 #[cfg(test)]
 macro_rules! on_every_unit {
     ($check:ident) => {{
@@ -327,6 +327,17 @@ macro_rules! on_every_unit {
             }
             // SAFETY: the processor has AVX2 (checked on the line above).
             unsafe { avx2() }
+        }
+        #[cfg(all(target_arch = "x86_64", avx512_kernels))]
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            #[target_feature(enable = "avx2,avx512f,avx512vl")]
+            unsafe fn avx512() {
+                $check::<$crate::fe::elements::hex8::lanes::Avx2>();
+            }
+            // SAFETY: the processor has both (checked on the lines above).
+            unsafe { avx512() }
         }
     }};
 }
