@@ -122,6 +122,21 @@ const PARALLEL_MIN_SOLIDS: usize = 256;
 /// (2 × 2048 × 584 bytes) stay in the L3 cache.
 const SCATTER_CHUNK: usize = 2048;
 
+/// The last chunk's size (at most): its adding has no evaluation beside it, so
+/// the other cores wait for it (with the chunk of 2048 solids, about 4 % of the
+/// step of 10 000 on two cores).
+const LAST_CHUNK: usize = 256;
+
+/// Where the chunk that starts at solid `start` of `n` ends: [`SCATTER_CHUNK`]
+/// solids, but the last [`LAST_CHUNK`] make a chunk of their own.
+fn chunk_end(start: usize, n: usize) -> usize {
+    if n - start <= LAST_CHUNK {
+        n
+    } else {
+        (start + SCATTER_CHUNK).min(n - LAST_CHUNK)
+    }
+}
+
 /// Solids per parallel task of the element loop (a multiple of [`LANES`]).
 const SOLIDS_PER_TASK: usize = 32;
 
@@ -302,7 +317,7 @@ pub(crate) fn add_solid_forces(
     // `start..end`: the chunk to evaluate; `added..start`: evaluated, not added.
     let (mut added, mut start) = (0, 0);
     while added < n {
-        let end = (start + SCATTER_CHUNK).min(n);
+        let end = chunk_end(start, n);
         let (done, rest) = solids.split_at_mut(start);
         let (waiting, next) = (&done[added..], &mut rest[..end - start]);
         let buffer = &mut current[..next.len()];
@@ -536,14 +551,21 @@ fn gather(all: &[Vector3<f64>], nodes: &[usize; 8]) -> Nodal {
 
 /// Makes the trial viscous states (from the forces at x_n) the committed ones:
 /// called once per step, after the step has used those forces.
+/// On every core for a big mesh: the loop touches every solid, a serial section
+/// of every step otherwise.
 pub(crate) fn commit_viscous_states(solids: &mut [Solid]) {
-    for solid in solids.iter_mut() {
+    let commit = |solid: &mut Solid| {
         if let SolidMaterial::OgdenProny(viscous) = &mut solid.material {
             let ViscousSolid {
                 committed, trial, ..
             } = viscous.as_mut();
             std::mem::swap(committed, trial);
         }
+    };
+    if solids.len() >= PARALLEL_MIN_SOLIDS {
+        solids.par_iter_mut().with_min_len(512).for_each(commit);
+    } else {
+        solids.iter_mut().for_each(commit);
     }
 }
 
@@ -958,5 +980,27 @@ mod tests {
         })
         .unwrap();
         assert!(two[second].evaluated.is_err() && two[n - 1].volume_ratio != 1.0);
+    }
+
+    #[test]
+    fn the_chunks_cover_the_solids_in_order_and_the_last_is_small() {
+        // Independent statement of `chunk_end`'s contract: consecutive, non-empty,
+        // at most `SCATTER_CHUNK` each, the last at most `LAST_CHUNK`.
+        for n in [1, 255, 256, 257, 2047, 2048, 2304, 2305, 4196, 10_000] {
+            let mut ends = vec![];
+            let mut start = 0;
+            while start < n {
+                let end = chunk_end(start, n);
+                assert!(
+                    end > start && end - start <= SCATTER_CHUNK,
+                    "{n}: {start}..{end}"
+                );
+                ends.push(end);
+                start = end;
+            }
+            assert_eq!(start, n);
+            let last = ends.len().checked_sub(2).map_or(0, |i| ends[i]);
+            assert!(n - last <= LAST_CHUNK, "{n}: last chunk {last}..{n}");
+        }
     }
 }
