@@ -84,23 +84,28 @@ pub(crate) fn update_velocities(
         } = &mut *nodes;
         let (mass, integrated) = (&mass[..], &integrated[..]);
         let chunk = |(c, v): (usize, &mut [V3])| {
+            // The chunk's slices of every array, of one length: indexing them
+            // needs no bounds checks.
+            let nodes = c * NODE_CHUNK..c * NODE_CHUNK + v.len();
+            let f: [&[V3]; CATEGORIES] =
+                std::array::from_fn(|cat| &forces.nodal[cat][nodes.clone()]);
+            let (mass, integrated) = (&mass[nodes.clone()], &integrated[nodes]);
             let mut e = ChunkEnergy::default();
             for (o, v) in v.iter_mut().enumerate() {
-                let k = c * NODE_CHUNK + o;
-                if !integrated[k] {
+                if !integrated[o] {
                     continue;
                 }
-                let total: V3 = (0..CATEGORIES).map(|c| forces.nodal[c][k]).sum();
+                let total: V3 = (0..CATEGORIES).map(|c| f[c][o]).sum();
                 let v_before = *v;
-                let v_after = v_before + total * (dt_vel / mass[k]);
+                let v_after = v_before + total * (dt_vel / mass[o]);
                 for c in 0..CATEGORIES {
-                    let f = forces.nodal[c][k];
+                    let f = f[c][o];
                     e.before[c] += f.dot(&v_before) * dt_before;
                     e.after[c] += f.dot(&v_after) * dt;
                 }
                 let v_whole = whole_step(v_before, v_after, dt_before, dt);
-                e.kinetic += 0.5 * mass[k] * v_whole.norm_squared();
-                e.jump += 0.5 * mass[k] * jump_weight * (v_after - v_before).norm_squared();
+                e.kinetic += 0.5 * mass[o] * v_whole.norm_squared();
+                e.jump += 0.5 * mass[o] * jump_weight * (v_after - v_before).norm_squared();
                 *v = v_after;
             }
             e
