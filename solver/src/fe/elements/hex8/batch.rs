@@ -335,33 +335,40 @@ pub fn batch_pays() -> bool {
     }
 }
 
-/// [`kernel4`] compiled for AVX2 (without FMA, which would change the bits).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn evaluate4_avx2<L: SolidLaw>(
-    hexes: [&Hex8; LANES],
-    nodes: Nodes4<'_>,
-    laws: [&mut L; LANES],
-    hg: [&HourglassControl; LANES],
-    forces: [&mut Hex8Forces; LANES],
-    out: [&mut Hex8Scalars; LANES],
-) -> Errors4 {
-    kernel4::<L, super::lanes::Avx2>(hexes, nodes, laws, hg, forces, out)
+/// Defines `$name`: [`kernel4`] on the lanes `$lanes` compiled with the target
+/// features `$features` (the copies differ in nothing else).
+macro_rules! kernel4_compiled_for {
+    ($(#[$attr:meta])* $name:ident, $features:literal, $lanes:ty) => {
+        $(#[$attr])*
+        #[target_feature(enable = $features)]
+        unsafe fn $name<L: SolidLaw>(
+            hexes: [&Hex8; LANES],
+            nodes: Nodes4<'_>,
+            laws: [&mut L; LANES],
+            hg: [&HourglassControl; LANES],
+            forces: [&mut Hex8Forces; LANES],
+            out: [&mut Hex8Scalars; LANES],
+        ) -> Errors4 {
+            kernel4::<L, $lanes>(hexes, nodes, laws, hg, forces, out)
+        }
+    };
 }
 
-/// [`kernel4`] on the AVX2 lanes compiled with AVX-512VL ([`Isa::Avx512`]).
-#[cfg(all(target_arch = "x86_64", avx512_kernels))]
-#[target_feature(enable = "avx2,avx512f,avx512vl")]
-unsafe fn evaluate4_avx512<L: SolidLaw>(
-    hexes: [&Hex8; LANES],
-    nodes: Nodes4<'_>,
-    laws: [&mut L; LANES],
-    hg: [&HourglassControl; LANES],
-    forces: [&mut Hex8Forces; LANES],
-    out: [&mut Hex8Scalars; LANES],
-) -> Errors4 {
-    kernel4::<L, super::lanes::Avx2>(hexes, nodes, laws, hg, forces, out)
-}
+kernel4_compiled_for!(
+    /// [`kernel4`] compiled for AVX2 (without FMA, which would change the bits).
+    #[cfg(target_arch = "x86_64")]
+    evaluate4_avx2,
+    "avx2",
+    super::lanes::Avx2
+);
+
+kernel4_compiled_for!(
+    /// [`kernel4`] on the AVX2 lanes compiled with AVX-512VL ([`Isa::Avx512`]).
+    #[cfg(all(target_arch = "x86_64", avx512_kernels))]
+    evaluate4_avx512,
+    "avx2,avx512f,avx512vl",
+    super::lanes::Avx2
+);
 
 /// Eight values per element (a row of [`Nodal`]) as eight lane vectors: two
 /// 4 × 4 transposes.
