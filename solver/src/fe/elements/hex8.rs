@@ -354,8 +354,11 @@ pub struct Hex8Scalars {
 /// Layout: what every evaluation reads comes first, node-indexed data as
 /// structure of arrays (`[f64; 8]` per component or mode); the reference nodes
 /// and the gradient as vectors (set-up and queries only) come last, so that an
-/// evaluation touches the fewest cache lines.
+/// evaluation touches the fewest cache lines. `repr(C)` keeps that order, so
+/// that the per-step data (up to `gradient_gram`) are one range of memory, which
+/// `Hex8::prefetch` asks for in one loop.
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub struct Hex8 {
     /// Uniform gradient by component: `b[j][I]` = (B̄_I)_j.
     b: [[f64; 8]; 3],

@@ -284,12 +284,10 @@ impl Hex8 {
     /// result. For a caller that knows which elements come next.
     #[inline]
     pub fn prefetch(&self) {
-        prefetch(&self.b);
-        prefetch(&self.gamma);
-        prefetch(&self.inv_corner_det);
-        prefetch(&self.inv_half_lengths);
-        prefetch(&self.reference_axes);
-        prefetch(&self.gradient_gram);
+        // The per-step fields come first (`repr(C)`), `gradient_gram` last.
+        const PER_STEP: usize =
+            std::mem::offset_of!(Hex8, gradient_gram) + std::mem::size_of::<super::Columns>();
+        prefetch_bytes(self as *const Hex8 as usize, PER_STEP);
     }
 }
 
@@ -297,10 +295,15 @@ impl Hex8 {
 /// nothing is read, nothing can fault).
 #[inline]
 pub fn prefetch<T>(value: &T) {
+    prefetch_bytes(value as *const T as usize, std::mem::size_of::<T>());
+}
+
+/// [`prefetch`] of the `len` bytes from address `start`.
+#[inline]
+fn prefetch_bytes(start: usize, len: usize) {
     #[cfg(target_arch = "x86_64")]
     {
-        let start = value as *const T as usize;
-        let end = start + std::mem::size_of::<T>();
+        let end = start + len;
         let mut line = start & !63;
         while line < end {
             // SAFETY: a prefetch has no effect on memory or on the program's
@@ -314,7 +317,7 @@ pub fn prefetch<T>(value: &T) {
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = value;
+    let _ = (start, len);
 }
 
 /// Whether [`Hex8::evaluate4`] is faster here than four [`Hex8::evaluate`]
