@@ -5,7 +5,11 @@ docs/img/solid_scaling.jsonl and draws docs/img/solid_scaling.png: the wall time
 per simulated second and the peak memory against N (log-log, with the linear
 trend through the smallest N for reference).
 
-    .venv/bin/python scripts/bench_solid_scaling.py [--armsim target/release/armsim] [--elements 1000,10000,100000]
+    .venv/bin/python scripts/bench_solid_scaling.py [--armsim target/release/armsim] [--elements 1000,10000,100000] [--rounds 5]
+
+Each N is timed in `--rounds` interleaved rounds of one thread and all threads
+(`armsim bench --solid --rounds`), the best round of each kept: the host's slow
+spells fall on both.
 
 A benchmark, not a test: the figures go in docs/benchmarks.md with the machine.
 """
@@ -25,6 +29,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--armsim", default=str(ROOT / "target/release/armsim"))
     ap.add_argument("--elements", default="1000,10000,100000")
+    ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--out", default=str(ROOT / "docs/img/solid_scaling"))
     args = ap.parse_args()
     try:
@@ -35,7 +40,8 @@ def main() -> int:
     rows = []
     for n in counts:
         print(f"N = {n} ...", file=sys.stderr, flush=True)
-        p = subprocess.run([args.armsim, "bench", "--solid", "--elements", str(n)],
+        p = subprocess.run([args.armsim, "bench", "--solid", "--elements", str(n),
+                            "--rounds", str(args.rounds)],
                            capture_output=True, text=True)
         if p.returncode != 0:
             print(f"bench_solid_scaling: armsim failed for N = {n}: {p.stderr.strip()}", file=sys.stderr)
