@@ -120,12 +120,15 @@ fn bench(c: &mut Criterion) {
             sum
         });
     });
-    let count = 1000;
-    let mut sim = Simulation::new(&muscle_model(count)).expect("bench model builds");
-    group.throughput(Throughput::Elements(count as u64));
-    group.bench_function("step_1000_muscles", |b| {
-        b.iter(|| sim.step().expect("bench model steps"));
-    });
+    // 4 000: above the count from which the muscles are evaluated on every core
+    // (`forces/muscle.rs`), 1 000 below it.
+    for count in [1000, 4000] {
+        let mut sim = Simulation::new(&muscle_model(count)).expect("bench model builds");
+        group.throughput(Throughput::Elements(count as u64));
+        group.bench_function(format!("step_{count}_muscles"), |b| {
+            b.iter(|| sim.step().expect("bench model steps"));
+        });
+    }
     group.finish();
 }
 

@@ -33,7 +33,7 @@ use crate::fe::forces::contact::add_contact_forces;
 use crate::fe::forces::discrete::add_discrete_forces;
 use crate::fe::forces::external::add_external_forces;
 use crate::fe::forces::joint::add_joint_forces;
-use crate::fe::forces::muscle::{add_muscle_forces, Muscle};
+use crate::fe::forces::muscle::{add_muscle_forces, Muscle, MusclePath};
 use crate::fe::forces::solid::{add_solid_forces, commit_viscous_states, SolidState};
 use crate::fe::forces::{Forces, PointRef, State};
 use crate::fe::joints::{JointForce, JointReport, JointState};
@@ -73,8 +73,7 @@ pub struct Simulation {
     added_mass: f64,
     history: History,
     output_count: u64,
-    scratch_points: Vec<PathPoint>,
-    scratch_gradients: Vec<V3>,
+    scratch_muscle_path: MusclePath,
     scratch_joint_forces: Vec<JointForce>,
     scratch_joint_moments: Vec<(Option<usize>, V3, V3)>,
     scratch_body_modes: Vec<(f64, f64)>,
@@ -133,8 +132,7 @@ impl Simulation {
             added_mass,
             history,
             output_count: 0,
-            scratch_points: Vec::new(),
-            scratch_gradients: Vec::new(),
+            scratch_muscle_path: MusclePath::default(),
             scratch_joint_forces: Vec::new(),
             scratch_joint_moments: Vec::new(),
             scratch_body_modes: Vec::new(),
@@ -574,8 +572,7 @@ impl Simulation {
             &at,
             &mut self.forces,
             &mut self.stable,
-            &mut self.scratch_points,
-            &mut self.scratch_gradients,
+            &mut self.scratch_muscle_path,
         )?;
         watch.lap(p.as_mut().map(|p| &mut p.muscles), e.muscles.len());
         add_discrete_forces(&mut e.discretes, &at, &mut self.forces, &mut self.stable)?;

@@ -13,7 +13,7 @@ use crate::fe::elements::spring::Discrete;
 use crate::fe::error::SimError;
 use crate::fe::forces::beam::BeamElement;
 use crate::fe::forces::discrete::DiscreteElement;
-use crate::fe::forces::muscle::Muscle;
+use crate::fe::forces::muscle::{Muscle, MusclePath};
 use crate::fe::forces::solid::{Solid, SolidMaterial};
 use crate::fe::forces::PointRef;
 use crate::fe::materials::{NeoHookean, NeoHookeanLaw, OgdenProny};
@@ -95,6 +95,7 @@ impl Elements {
                     length: 0.0,
                     velocity: 0.0,
                     state: MuscleState::default(),
+                    evaluated: MusclePath::default(),
                 });
                 Slot::Muscle(self.muscles.len() - 1)
             }
