@@ -413,6 +413,18 @@ fn columns<S: Lanes>(m: [&super::Columns; LANES]) -> [Vec3<S>; 3] {
     ]
 }
 
+/// a · m for the same 3 × 3 matrix m (three padded columns) of four elements,
+/// column by column.
+#[inline(always)]
+fn mul_columns<S: Lanes>(a: &Mat3<S>, m: [&super::Columns; LANES]) -> Mat3<S> {
+    let m = columns::<S>(m);
+    [
+        mul_vec::<S>(a, &m[0]),
+        mul_vec::<S>(a, &m[1]),
+        mul_vec::<S>(a, &m[2]),
+    ]
+}
+
 /// One value per element as a lane vector.
 #[inline(always)]
 fn scalar<S: Lanes>(s: [f64; LANES]) -> V<S> {
@@ -804,17 +816,15 @@ fn kernel4<L: SolidLaw, S: Lanes>(
     };
     let critical_dt = S::mul(S::div(length, c), viscous_reduction);
     // The element eigenvalue bound: S = F⁻ᵀ G F⁻¹, its upper triangle.
-    let gram = columns::<S>([
-        &h0.gradient_gram,
-        &h1.gradient_gram,
-        &h2.gradient_gram,
-        &h3.gradient_gram,
-    ]);
-    let a = [
-        mul_vec::<S>(&f_inv_t, &gram[0]),
-        mul_vec::<S>(&f_inv_t, &gram[1]),
-        mul_vec::<S>(&f_inv_t, &gram[2]),
-    ];
+    let a = mul_columns::<S>(
+        &f_inv_t,
+        [
+            &h0.gradient_gram,
+            &h1.gradient_gram,
+            &h2.gradient_gram,
+            &h3.gradient_gram,
+        ],
+    );
     // Column q of S is A (row q of F⁻ᵀ); only rows ≤ q are needed.
     let s00 = gram_entry::<S>(&a, &f_inv_t, 0, 0);
     let s11 = gram_entry::<S>(&a, &f_inv_t, 1, 1);
@@ -903,17 +913,15 @@ fn kernel4<L: SolidLaw, S: Lanes>(
     // 6. Hourglass: modal amplitudes in the co-rotated box frame.
     let mut hourglass_energy = [0.0; LANES];
     if on_bits != 0 {
-        let axes = columns::<S>([
-            &h0.reference_axes,
-            &h1.reference_axes,
-            &h2.reference_axes,
-            &h3.reference_axes,
-        ]);
-        let frame = [
-            mul_vec::<S>(&rotation, &axes[0]),
-            mul_vec::<S>(&rotation, &axes[1]),
-            mul_vec::<S>(&rotation, &axes[2]),
-        ];
+        let frame = mul_columns::<S>(
+            &rotation,
+            [
+                &h0.reference_axes,
+                &h1.reference_axes,
+                &h2.reference_axes,
+                &h3.reference_axes,
+            ],
+        );
         let mut gamma = [[zero; 8]; 4];
         for a in 0..4 {
             gamma[a] = rows8::<S>([&h0.gamma[a], &h1.gamma[a], &h2.gamma[a], &h3.gamma[a]]);

@@ -34,8 +34,13 @@ pub(super) trait Sums: Lanes {
     fn zxy(v: Self::V) -> Self::V;
     /// (v₀ + v₁) + v₂.
     fn sum3(v: Self::V) -> f64;
-    /// The 3 × 3 transpose of three padded columns (lane 3 of the result 0).
-    fn transpose3(m: [Self::V; 3]) -> [Self::V; 3];
+    /// The 3 × 3 transpose of three padded columns (lane 3 of the result 0): the
+    /// 4 × 4 transpose with a fourth column of zeros.
+    #[inline(always)]
+    fn transpose3(m: [Self::V; 3]) -> [Self::V; 3] {
+        let [x, y, z, _] = Self::transpose([m[0], m[1], m[2], Self::splat(0.0)]);
+        [x, y, z]
+    }
 }
 
 impl Sums for Portable {
@@ -66,14 +71,6 @@ impl Sums for Portable {
     #[inline(always)]
     fn sum3(v: [f64; 4]) -> f64 {
         v[0] + v[1] + v[2]
-    }
-    #[inline(always)]
-    fn transpose3(m: [[f64; 4]; 3]) -> [[f64; 4]; 3] {
-        [
-            [m[0][0], m[1][0], m[2][0], 0.0],
-            [m[0][1], m[1][1], m[2][1], 0.0],
-            [m[0][2], m[1][2], m[2][2], 0.0],
-        ]
     }
 }
 
@@ -118,24 +115,6 @@ impl Sums for Avx2 {
             let high = _mm256_extractf128_pd::<1>(v);
             let s01 = _mm_add_sd(low, _mm_unpackhi_pd(low, low));
             _mm_cvtsd_f64(_mm_add_sd(s01, high))
-        }
-    }
-    #[inline(always)]
-    fn transpose3(m: [Self::V; 3]) -> [Self::V; 3] {
-        use std::arch::x86_64::*;
-        let [a, b, c] = m;
-        unsafe {
-            let zero = _mm256_setzero_pd();
-            // [a₀ b₀ a₂ b₂], [a₁ b₁ 0 0], [c₀ 0 c₂ 0], [c₁ 0 0 0].
-            let t0 = _mm256_unpacklo_pd(a, b);
-            let t1 = _mm256_unpackhi_pd(a, b);
-            let t2 = _mm256_unpacklo_pd(c, zero);
-            let t3 = _mm256_unpackhi_pd(c, zero);
-            [
-                _mm256_permute2f128_pd::<0x20>(t0, t2),
-                _mm256_permute2f128_pd::<0x20>(t1, t3),
-                _mm256_permute2f128_pd::<0x31>(t0, t2),
-            ]
         }
     }
 }
